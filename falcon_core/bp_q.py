@@ -1,0 +1,180 @@
+"""The paper's baseline: Q-learning with a small backpropagation network (SPEC section 2)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector, fail
+from falcon_core.exploration import EpsilonSchedule
+from falcon_core.io import load_archive, save_archive
+from falcon_core.td_falcon import Decision
+
+
+@dataclass(frozen=True)
+class BPParameters:
+    """Settings of the backprop Q-learner; the defaults are the paper's."""
+
+    hidden: int = 36  # hidden sigmoid units, >= 1
+    bp_rate: float = 0.25  # backprop learning rate, > 0
+    momentum: float = 0.5  # backprop momentum, in [0, 1)
+    init_range: float = 0.5  # initial weights drawn from U(-init_range, init_range), > 0
+    learning_rate: float = 0.5  # TD learning rate of the bounded rule, in [0, 1]
+    discount: float = 0.9  # TD discount, in [0, 1]
+    bounded: bool = True  # bounded TD target Q + a TD (1 - Q), as for TD-FALCON
+    terminal_value: str = "reward"  # max Q(s') at a terminal step: "reward" or "zero"
+    epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
+    epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
+    epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
+
+    def __post_init__(self) -> None:
+        check_int("hidden", self.hidden, 1)
+        check_range("bp_rate", self.bp_rate, 0.0, low_open=True)
+        check_range("momentum", self.momentum, 0.0, 1.0, high_open=True)
+        check_range("init_range", self.init_range, 0.0, low_open=True)
+        for name in ("learning_rate", "discount", "epsilon_start", "epsilon_floor"):
+            check_range(name, getattr(self, name), 0.0, 1.0)
+        check_range("epsilon_decay", self.epsilon_decay, 0.0)
+        if self.terminal_value not in ("reward", "zero"):
+            raise fail("terminal_value", self.terminal_value, "'reward' or 'zero'")
+
+
+class BPQLearner:
+    """Q(s, a) from an MLP over (raw state, one-hot action), trained online toward the TD target.
+
+    The same verbs as ``TDFalcon``; ``n_nodes`` is the number of hidden units.
+    """
+
+    def __init__(self, state_dim: int, n_actions: int, seed: int | None = None, **parameters: object) -> None:
+        self.state_dim = check_int("state_dim", state_dim, 1)
+        self.n_actions = check_int("n_actions", n_actions, 1)
+        known = {f.name for f in dataclasses.fields(BPParameters)}
+        unknown = sorted(set(parameters) - known)
+        if unknown:
+            raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
+        self.params = BPParameters(**parameters)  # type: ignore[arg-type]
+        p = self.params
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.exploration = EpsilonSchedule(p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
+        inputs = self.state_dim + self.n_actions
+        r = p.init_range
+        self.w1 = self.rng.uniform(-r, r, (inputs + 1, p.hidden))  # last row: bias
+        self.w2 = self.rng.uniform(-r, r, p.hidden + 1)
+        self._dw1 = np.zeros_like(self.w1)
+        self._dw2 = np.zeros_like(self.w2)
+        self._eye = np.eye(self.n_actions)
+        self.last_decision = Decision(None, None, False)
+
+    @property
+    def n_nodes(self) -> int:
+        """Hidden units of the network."""
+        return self.params.hidden
+
+    @property
+    def epsilon(self) -> float:
+        """Current exploration rate."""
+        return self.exploration.value
+
+    def act(self, state: object, mask: object = None, explore: bool = True) -> int:
+        """Epsilon-greedy over the valid actions, greedy on the network's Q values."""
+        s = self._state(state, "state")
+        valid = self._mask(mask, "mask")
+        actions = np.flatnonzero(valid)
+        if explore and self.rng.random() < self.exploration.value:
+            self.last_decision = Decision(None, None, True)
+            return int(actions[self.rng.integers(actions.size)])
+        q = self._forward(s, actions)[0]
+        best = np.flatnonzero(q == q.max())
+        choice = best[0] if best.size == 1 else best[self.rng.integers(best.size)]
+        self.last_decision = Decision(None, float(q[choice]), False)
+        return int(actions[choice])
+
+    def learn(
+        self,
+        state: object,
+        action: int,
+        reward: float,
+        next_state: object,
+        done: bool,
+        next_mask: object = None,
+        next_action: object = None,
+    ) -> float:
+        """One online backprop step toward the TD target; returns that target."""
+        p = self.params
+        s = self._state(state, "state")
+        if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= action < self.n_actions:
+            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        if done:
+            future = float(reward) if p.terminal_value == "reward" else 0.0
+        else:
+            s2 = self._state(next_state, "next_state")
+            future = float(self._forward(s2, np.flatnonzero(self._mask(next_mask, "next_mask")))[0].max())
+        q, hidden, x = self._forward(s, np.array([action]))
+        q = float(q[0])
+        td = float(reward) + p.discount * future - q
+        target = q + p.learning_rate * td * (1.0 - q) if p.bounded else q + p.learning_rate * td
+        target = min(1.0, max(0.0, target))
+        delta_out = (target - q) * q * (1.0 - q)
+        h = np.append(hidden[0], 1.0)
+        delta_hidden = delta_out * self.w2[:-1] * hidden[0] * (1.0 - hidden[0])
+        self._dw2 = p.bp_rate * delta_out * h + p.momentum * self._dw2
+        self._dw1 = p.bp_rate * np.outer(x[0], delta_hidden) + p.momentum * self._dw1
+        self.w2 += self._dw2
+        self.w1 += self._dw1
+        return target
+
+    def q_value(self, state: object, action: int) -> float:
+        """The network's Q(state, action)."""
+        return float(self._forward(self._state(state, "state"), np.array([int(action)]))[0][0])
+
+    def _forward(self, s: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = np.empty((actions.size, self.state_dim + self.n_actions + 1))
+        x[:, : self.state_dim] = s
+        x[:, self.state_dim : -1] = self._eye[actions]
+        x[:, -1] = 1.0
+        hidden = 1.0 / (1.0 + np.exp(-(x @ self.w1)))
+        out = 1.0 / (1.0 + np.exp(-(hidden @ self.w2[:-1] + self.w2[-1])))
+        return out, hidden, x
+
+    def _state(self, state: object, name: str) -> np.ndarray:
+        s = np.asarray(state, dtype=np.float64)
+        if s.shape != (self.state_dim,) or not (s.min() >= 0.0 and s.max() <= 1.0):
+            s = check_unit_vector(name, state, self.state_dim)
+        return s
+
+    def _mask(self, mask: object, name: str) -> np.ndarray:
+        if mask is None:
+            return np.ones(self.n_actions, dtype=bool)
+        valid = np.asarray(mask)
+        if valid.shape != (self.n_actions,) or valid.dtype.kind not in "biu" or not valid.any():
+            raise fail(name, mask, f"{self.n_actions} booleans with at least one True")
+        return valid.astype(bool)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Save weights, momentum terms, random state and schedule to a ``.npz`` file."""
+        header = {
+            "class": "BPQLearner",
+            "state_dim": self.state_dim,
+            "n_actions": self.n_actions,
+            "seed": self.seed,
+            "parameters": dataclasses.asdict(self.params),
+            "rng_state": self.rng.bit_generator.state,
+            "trial": self.exploration.trial,
+        }
+        arrays = {"w1": self.w1, "w2": self.w2, "dw1": self._dw1, "dw2": self._dw2}
+        save_archive(path, header, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> BPQLearner:
+        """Load a learner saved by ``save``."""
+        header, arrays = load_archive(path, "BPQLearner")
+        agent = cls(header["state_dim"], header["n_actions"], seed=header["seed"], **header["parameters"])
+        agent.w1, agent.w2 = arrays["w1"].copy(), arrays["w2"].copy()
+        agent._dw1, agent._dw2 = arrays["dw1"].copy(), arrays["dw2"].copy()
+        agent.rng.bit_generator.state = header["rng_state"]
+        agent.exploration.trial = int(header["trial"])
+        return agent

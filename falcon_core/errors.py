@@ -1,0 +1,80 @@
+"""The one error type of the package's parameter checks, and the helpers that raise it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class ParameterError(ValueError):
+    """A parameter or input outside what is allowed; the message names it, the range and the value."""
+
+
+def fail(name: str, value: object, allowed: str) -> ParameterError:
+    """Build the error for parameter ``name``: what was received and what is allowed."""
+    return ParameterError(f"{name}={value!r} is not allowed: expected {allowed}")
+
+
+def check_range(
+    name: str,
+    value: float,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """Return ``value`` as a float if it is a finite number in the stated interval, else raise."""
+    left = "(" if low_open else "["
+    right = ")" if high_open else "]"
+    allowed = f"a number in {left}{'-inf' if low is None else low}, {'inf' if high is None else high}{right}"
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise fail(name, value, allowed) from None
+    if math.isnan(number):
+        raise fail(name, value, allowed)
+    if low is not None and (number < low or (low_open and number == low)):
+        raise fail(name, value, allowed)
+    if high is not None and (number > high or (high_open and number == high)):
+        raise fail(name, value, allowed)
+    return number
+
+
+def check_int(name: str, value: object, low: int | None = None, high: int | None = None) -> int:
+    """Return ``value`` if it is an integer in [low, high], else raise."""
+    allowed = f"an integer in [{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise fail(name, value, allowed)
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise fail(name, value, allowed)
+    return int(value)
+
+
+def check_choice(name: str, value: object, choices: Sequence[object]) -> object:
+    """Return ``value`` if it is one of ``choices``, else raise."""
+    if value not in choices:
+        raise fail(name, value, "one of " + ", ".join(repr(c) for c in choices))
+    return value
+
+
+def check_unit_vector(name: str, value: object, length: int) -> np.ndarray:
+    """Return ``value`` as a float64 array of ``length`` entries in [0, 1], else raise."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise fail(name, value, f"a sequence of {length} numbers in [0, 1]") from None
+    if array.shape != (length,):
+        raise ParameterError(
+            f"{name} has shape {array.shape}, expected ({length},): {length} numbers in [0, 1]"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"{name} contains NaN or infinity: {array.tolist()}; expected numbers in [0, 1]")
+    if array.min() < 0.0 or array.max() > 1.0:
+        raise ParameterError(
+            f"{name} has values outside [0, 1] (min {array.min():g}, max {array.max():g}): "
+            f"expected numbers in [0, 1]; scale the input first"
+        )
+    return array

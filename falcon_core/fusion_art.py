@@ -1,0 +1,283 @@
+"""Fusion ART: a self-organizing network of nodes over several input channels (SPEC section 1).
+
+Every node's weights live in one contiguous array per channel, grown by doubling, so the
+choice and match functions are one vectorised pass over the nodes. Row ``n_nodes`` is the
+uncommitted node (all ones), which always exists and always takes part in competition.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from falcon_core.coding import complement_code, resolve_indices
+from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector
+
+MATCH_TRACKING_STEP = 0.001  # how far above the failed node's state match the vigilance is raised
+_CACHE_ENTRIES = 2  # overlap vectors kept per channel: the current state and the next one
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One input field of a fusion ART network and its parameters."""
+
+    dim: int  # length of the raw input (before complement coding), >= 1
+    alpha: float = 0.1  # choice parameter, > 0
+    beta: float = 1.0  # learning rate, in [0, 1]
+    gamma: float = 1.0  # contribution to the choice function, >= 0
+    rho: float = 0.0  # baseline vigilance, in [0, 1]
+    complement: object = False  # complement-code: True/"all", False/"none", or raw indices
+    indices: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check_int("dim", self.dim, 1)
+        check_range("alpha", self.alpha, 0.0, low_open=True)
+        check_range("beta", self.beta, 0.0, 1.0)
+        check_range("gamma", self.gamma, 0.0)
+        check_range("rho", self.rho, 0.0, 1.0)
+        object.__setattr__(self, "indices", resolve_indices(self.complement, self.dim, "complement"))
+
+    @property
+    def field_dim(self) -> int:
+        """Length of the coded input this channel presents to the network."""
+        return self.dim + int(self.indices.size)
+
+
+def first_resonant(
+    choice: np.ndarray,
+    state_match: np.ndarray,
+    other_ok: np.ndarray,
+    rho: float,
+    perfect_mismatch: bool = False,
+) -> tuple[int, bool]:
+    """Run the match-tracking search without a loop: return the winner and whether it overwrites.
+
+    Candidates are taken in decreasing order of ``choice`` (ties: lowest index). A candidate
+    resonates when ``state_match >= rho_eff`` and ``other_ok``; each reset raises the state
+    vigilance to its state match plus ``MATCH_TRACKING_STEP`` (capped at 1), so the vigilance a
+    candidate faces is a running maximum over the candidates before it. With
+    ``perfect_mismatch``, a reset candidate whose state match is exactly 1 ends the search.
+    """
+    top = int(np.argmax(choice))
+    if other_ok[top] and state_match[top] >= rho:
+        return top, False
+    if perfect_mismatch and state_match[top] == 1.0:
+        return top, True
+    order = np.argsort(-choice, kind="stable")
+    matches = state_match[order]
+    vigilance = np.empty_like(matches)
+    vigilance[0] = rho
+    np.maximum.accumulate(matches[:-1], out=vigilance[1:])
+    vigilance[1:] += MATCH_TRACKING_STEP
+    np.clip(vigilance, rho, 1.0, out=vigilance)
+    passed = other_ok[order] & (matches >= vigilance)
+    if perfect_mismatch:
+        stop = passed | (matches == 1.0)
+        first = int(np.argmax(stop))
+        return int(order[first]), not bool(passed[first])
+    return int(order[int(np.argmax(passed))]), False
+
+
+class FusionART:
+    """A multi-channel fusion ART network: choice, resonance search with match tracking, learning.
+
+    Channel 0 is the one whose vigilance match tracking raises (the state channel in
+    TD-FALCON). ``resonate`` is the whole presentation for a general user; the lower-level
+    methods (``code``, ``overlap``, ``choice``, ``learn_node``) serve agents built on top.
+    """
+
+    def __init__(
+        self,
+        channels: Sequence[Channel],
+        perfect_mismatch: bool = False,
+        capacity: int = 64,
+    ) -> None:
+        if not channels:
+            raise ParameterError("channels=[] is not allowed: expected at least one Channel")
+        gammas = np.array([c.gamma for c in channels])
+        if gammas.sum() <= 0.0:
+            raise ParameterError(
+                f"gamma={tuple(gammas.tolist())!r} is not allowed: expected non-negative values, not all zero"
+            )
+        self.channels = tuple(channels)
+        self.perfect_mismatch = bool(perfect_mismatch)
+        self._n = 0
+        self._capacity = max(int(capacity), 2)
+        self._w = [np.ones((self._capacity, c.field_dim)) for c in self.channels]
+        self._norm = [np.full(self._capacity, float(c.field_dim)) for c in self.channels]
+        self._inv = [1.0 / (c.alpha + n) for c, n in zip(self.channels, self._norm)]
+        self._cache: list[list[tuple[bytes, np.ndarray, np.ndarray]]] = [[] for _ in self.channels]
+
+    # ----------------------------------------------------------------- read-only views
+    @property
+    def n_nodes(self) -> int:
+        """Number of committed nodes (the uncommitted node is not counted)."""
+        return self._n
+
+    @property
+    def uncommitted(self) -> int:
+        """Index of the uncommitted node, which is always the last row."""
+        return self._n
+
+    def weights(self, k: int) -> np.ndarray:
+        """Read-only view of channel ``k``'s weights, one row a node, the uncommitted node last."""
+        view = self._w[k][: self._n + 1]
+        view.flags.writeable = False
+        return view
+
+    def norms(self, k: int) -> np.ndarray:
+        """Read-only view of |w_j^k| for every node (kept up to date incrementally)."""
+        view = self._norm[k][: self._n + 1]
+        view.flags.writeable = False
+        return view
+
+    def inverse_denominator(self, k: int) -> np.ndarray:
+        """1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
+        return self._inv[k][: self._n + 1]
+
+    # ----------------------------------------------------------------- coding and activation
+    def code(self, k: int, x: object, name: str = "input") -> np.ndarray:
+        """Validate the raw input of channel ``k`` and return it complement-coded as configured."""
+        channel = self.channels[k]
+        array = np.asarray(x, dtype=np.float64)
+        if array.shape != (channel.dim,) or not (array.min() >= 0.0 and array.max() <= 1.0):
+            array = check_unit_vector(name, x, channel.dim)
+        return complement_code(array, channel.indices)
+
+    def overlap(self, k: int, coded: np.ndarray) -> np.ndarray:
+        """|x ^ w_j| for every node, for a coded input of channel ``k`` (cached for repeats)."""
+        key = coded.tobytes()
+        entries = self._cache[k]
+        for entry_key, _, values in entries:
+            if entry_key == key:
+                return values[: self._n + 1]
+        values = np.empty(self._capacity)
+        values[: self._n + 1] = np.minimum(self._w[k][: self._n + 1], coded).sum(axis=1)
+        entries.insert(0, (key, coded.copy(), values))
+        del entries[_CACHE_ENTRIES:]
+        return values[: self._n + 1]
+
+    def match(self, k: int, coded: np.ndarray, overlap: np.ndarray) -> np.ndarray:
+        """The match m_j^k = |x ^ w_j| / |x| of every node (1 when |x| = 0)."""
+        norm = coded.sum()
+        if norm == 0.0:
+            return np.ones_like(overlap)
+        return overlap / norm
+
+    def choice(self, terms: Sequence[np.ndarray | None]) -> np.ndarray:
+        """T_j = sum_k gamma_k |x^k ^ w_j^k| / (alpha_k + |w_j^k|), from per-channel overlaps.
+
+        A channel whose overlap is None is left out of the choice.
+        """
+        total = np.zeros(self._n + 1)
+        for k, overlap in enumerate(terms):
+            gamma = self.channels[k].gamma
+            if overlap is not None and gamma != 0.0:
+                total += gamma * overlap * self._inv[k][: self._n + 1]
+        return total
+
+    # ----------------------------------------------------------------- the whole presentation
+    def resonate(self, inputs: Sequence[object], learn: bool = True) -> int:
+        """Present one input per channel, search for resonance on every channel, optionally learn.
+
+        Returns the index of the resonating node (after learning: the node that learned).
+        """
+        if len(inputs) != len(self.channels):
+            raise ParameterError(
+                f"inputs has {len(inputs)} channels, expected {len(self.channels)}: one input per channel"
+            )
+        coded = [self.code(k, x, f"inputs[{k}]") for k, x in enumerate(inputs)]
+        overlaps = [self.overlap(k, c) for k, c in enumerate(coded)]
+        j, overwrite = self.search(coded, overlaps)
+        return self.learn_node(coded, j, overwrite) if learn else j
+
+    def search(
+        self,
+        coded: Sequence[np.ndarray],
+        overlaps: Sequence[np.ndarray],
+        rho: Sequence[float] | None = None,
+        ok: np.ndarray | None = None,
+    ) -> tuple[int, bool]:
+        """Choice over every channel, vigilance on every channel, match tracking on channel 0."""
+        rho = [c.rho for c in self.channels] if rho is None else rho
+        choice = self.choice(overlaps)
+        other_ok = np.ones(self._n + 1, dtype=bool) if ok is None else ok.copy()
+        for k in range(1, len(self.channels)):
+            other_ok &= self.match(k, coded[k], overlaps[k]) >= rho[k]
+        other_ok[self._n] = True
+        state_match = self.match(0, coded[0], overlaps[0])
+        state_match[self._n] = 1.0
+        return first_resonant(choice, state_match, other_ok, float(rho[0]), self.perfect_mismatch)
+
+    # ----------------------------------------------------------------- learning
+    def learn_node(self, coded: Sequence[np.ndarray], j: int, overwrite: bool = False) -> int:
+        """Learn the coded input into node ``j`` (eq 4); committing the uncommitted node grows the net."""
+        if j == self._n:
+            for k in range(len(self.channels)):
+                self._w[k][j] = coded[k]
+            self._n += 1
+            if self._n + 1 > self._capacity:
+                self._grow()
+            for k in range(len(self.channels)):
+                self._w[k][self._n] = 1.0
+            self._refresh(j)
+            self._refresh(self._n)
+            return j
+        for k, channel in enumerate(self.channels):
+            row = self._w[k][j]
+            if overwrite:
+                row[:] = coded[k]
+            elif channel.beta == 1.0:
+                np.minimum(row, coded[k], out=row)
+            elif channel.beta > 0.0:
+                row[:] = (1.0 - channel.beta) * row + channel.beta * np.minimum(row, coded[k])
+        self._refresh(j)
+        return j
+
+    def set_weights(self, weights: Sequence[np.ndarray]) -> None:
+        """Replace the whole network by ``weights`` (one array a channel, uncommitted row last)."""
+        rows = {w.shape[0] for w in weights}
+        if len(weights) != len(self.channels) or len(rows) != 1:
+            raise ParameterError("weights must hold one array per channel, all with the same number of rows")
+        n = rows.pop() - 1
+        for k, (w, c) in enumerate(zip(weights, self.channels)):
+            if w.ndim != 2 or w.shape[1] != c.field_dim:
+                raise ParameterError(f"weights[{k}] has shape {w.shape}, expected (rows, {c.field_dim})")
+        while self._capacity < n + 1:
+            self._grow()
+        self._n = n
+        for k, w in enumerate(weights):
+            self._w[k][: n + 1] = w
+            self._w[k][n] = 1.0
+        for j in range(n + 1):
+            self._refresh(j)
+        for entries in self._cache:
+            entries.clear()
+
+    def _grow(self) -> None:
+        old = self._capacity
+        self._capacity *= 2
+        for k, c in enumerate(self.channels):
+            w = np.ones((self._capacity, c.field_dim))
+            w[:old] = self._w[k]
+            self._w[k] = w
+            norm = np.full(self._capacity, float(c.field_dim))
+            norm[:old] = self._norm[k]
+            self._norm[k] = norm
+            inv = 1.0 / (c.alpha + norm)
+            self._inv[k] = inv
+            for i, (key, x, values) in enumerate(self._cache[k]):
+                grown = np.empty(self._capacity)
+                grown[:old] = values
+                self._cache[k][i] = (key, x, grown)
+
+    def _refresh(self, j: int) -> None:
+        """Recompute node j's norms and patch its entry in every cached overlap vector."""
+        for k, channel in enumerate(self.channels):
+            row = self._w[k][j]
+            self._norm[k][j] = row.sum()
+            self._inv[k][j] = 1.0 / (channel.alpha + self._norm[k][j])
+            for _, x, values in self._cache[k]:
+                values[j] = np.minimum(row, x).sum()

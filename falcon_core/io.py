@@ -1,0 +1,66 @@
+"""Saving agents as ``.npz`` archives with a JSON header, loaded without pickle."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "falcon-agent"
+FORMAT_VERSION = 1
+_HEADER = "header"
+
+
+class AgentFileError(ValueError):
+    """A file that is not a readable agent archive of a version this package understands."""
+
+
+def save_archive(path: str | os.PathLike, header: dict, arrays: dict[str, np.ndarray]) -> Path:
+    """Write ``arrays`` and ``header`` to ``path`` atomically (a temporary file, then a rename)."""
+    target = Path(path)
+    if target.suffix != ".npz":
+        raise ValueError(f"path={str(path)!r} is not allowed: expected a file name ending in .npz")
+    full_header = {"format": FORMAT, "format_version": FORMAT_VERSION, **header}
+    payload = {_HEADER: np.array(json.dumps(full_header))}
+    payload.update(arrays)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez(handle, **payload)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def load_archive(path: str | os.PathLike, expected_class: str) -> tuple[dict, dict[str, np.ndarray]]:
+    """Read an archive written by ``save_archive``, checking its format, version and class."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except FileNotFoundError:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+        raise AgentFileError(f"{path}: not a readable agent archive (truncated or foreign file: {error})") from None
+    if _HEADER not in arrays:
+        raise AgentFileError(f"{path}: no header found; this is not an agent saved by falcon_core")
+    try:
+        header = json.loads(str(arrays.pop(_HEADER)))
+    except json.JSONDecodeError as error:
+        raise AgentFileError(f"{path}: the header is not valid JSON ({error})") from None
+    if header.get("format") != FORMAT:
+        raise AgentFileError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
+    version = header.get("format_version")
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise AgentFileError(
+            f"{path}: format version {version!r} is newer than this package reads ({FORMAT_VERSION}); upgrade the package"
+        )
+    if header.get("class") != expected_class:
+        raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a {expected_class!r}")
+    return header, arrays

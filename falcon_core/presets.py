@@ -1,0 +1,63 @@
+"""Named parameter sets of TD-FALCON: the paper's, the reference code's, and this package's best.
+
+A preset is only a dict of parameter values; every entry can also be set on its own.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+THIRD = 1.0 / 3.0
+
+#: The sonar part of the minefield's 13-value state (5 readings, then 8 bearing values).
+MINEFIELD_SONAR = (0, 1, 2, 3, 4)
+
+PRESETS = MappingProxyType(
+    {
+        # SPEC section 2 read literally: DA with the paper's section-4 parameters.
+        "paper": MappingProxyType(
+            {
+                "alpha": (0.1, 0.001, 0.001),
+                "beta": (1.0, 1.0, 1.0),
+                "gamma": (THIRD, THIRD, THIRD),
+                "rho": (0.25, 0.2, 0.5),
+                "complement_state": MINEFIELD_SONAR,
+                "verify_margin": None,
+                "containment": None,
+                "q_window": None,
+                "selection_reward_vigilance": False,
+            }
+        ),
+        # SPEC section 5's best variant: complement-coded bearing, verification (d = 0.25),
+        # containment gating (c = 0.95), reward vigilance 0.75 and the two-sided window.
+        "robust": MappingProxyType(
+            {
+                "alpha": (0.1, 0.001, 0.001),
+                "beta": (1.0, 1.0, 1.0),
+                "gamma": (THIRD, THIRD, THIRD),
+                "rho": (0.25, 0.2, 0.75),
+                "complement_state": "all",
+                "verify_margin": 0.25,
+                "containment": 0.95,
+                "q_window": (-0.10, 0.20),
+                "selection_reward_vigilance": False,
+            }
+        ),
+        # The reference code's action-enumeration defaults.
+        "reference": MappingProxyType(
+            {
+                "alpha": (0.1, 0.1, 0.1),
+                "beta": (1.0, 1.0, 1.0),
+                "gamma": (THIRD, THIRD, THIRD),
+                "rho": (0.2, 0.2, 0.5),
+                "complement_state": MINEFIELD_SONAR,
+                "verify_margin": None,
+                "containment": None,
+                "q_window": None,
+                "selection_reward_vigilance": False,
+            }
+        ),
+    }
+)
+
+DEFAULT_PRESET = {"direct": "robust", "enumerate": "reference"}

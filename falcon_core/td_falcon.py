@@ -1,0 +1,372 @@
+"""TD-FALCON: a fusion ART network that learns Q values by temporal differences (SPEC section 2).
+
+Actions are chosen by direct code access (DA: one search over the nodes whatever the number
+of actions, the paper's method) or by action enumeration (AE: one look-up per action, in
+one vectorised pass). DA works with discrete actions and with continuous action vectors.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import NamedTuple
+
+import numpy as np
+
+from falcon_core.errors import ParameterError, check_choice, check_int, fail
+from falcon_core.exploration import EpsilonSchedule
+from falcon_core.fusion_art import Channel, FusionART, first_resonant
+from falcon_core.io import load_archive, save_archive
+from falcon_core.parameters import FalconParameters
+from falcon_core.presets import DEFAULT_PRESET, PRESETS
+
+STATE, ACTION, REWARD = 0, 1, 2
+_GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest reward
+_ANY_REWARD = np.array([1.0, 1.0])  # x3 of a Q look-up: reward left open
+
+
+class Decision(NamedTuple):
+    """What the last ``act`` did: the winning node (None if random), its Q, whether it explored."""
+
+    node: int | None
+    q: float | None
+    explored: bool
+
+
+class TDFalcon:
+    """A TD-FALCON agent with the verbs of an RL agent: act, learn, q_value, save, load.
+
+    ``state_dim`` is the raw state length (values in [0, 1]); the agent complement-codes
+    the entries named by ``complement_state``. Give ``n_actions`` for discrete actions or
+    ``action_dim`` for continuous action vectors in [0, 1] (DA only). ``preset`` names a
+    parameter set of ``falcon_core.presets`` (default: "robust" for DA, "reference" for AE);
+    keyword parameters override it.
+    """
+
+    def __init__(
+        self,
+        state_dim: int,
+        n_actions: int | None = None,
+        action_dim: int | None = None,
+        selection: str = "direct",
+        seed: int | None = None,
+        preset: str | None = None,
+        **parameters: object,
+    ) -> None:
+        self.state_dim = check_int("state_dim", state_dim, 1)
+        self.selection = str(check_choice("selection", selection, ("direct", "enumerate")))
+        if (n_actions is None) == (action_dim is None):
+            raise ParameterError(
+                f"n_actions={n_actions!r}, action_dim={action_dim!r}: give exactly one, "
+                "n_actions for discrete actions or action_dim for continuous ones"
+            )
+        self.continuous = action_dim is not None
+        if self.continuous and self.selection == "enumerate":
+            raise ParameterError(
+                "selection='enumerate' is not allowed with action_dim: action enumeration needs a finite "
+                "set of actions; use n_actions, or selection='direct' for continuous actions"
+            )
+        self.n_actions = None if self.continuous else check_int("n_actions", n_actions, 1)
+        self.action_dim = check_int("action_dim", action_dim, 1) if self.continuous else None
+        self.preset = preset if preset is not None else DEFAULT_PRESET[self.selection]
+        if self.preset not in PRESETS:
+            raise fail("preset", preset, "one of " + ", ".join(repr(p) for p in PRESETS))
+        self.params = FalconParameters.build(dict(PRESETS[self.preset]), parameters)
+        p = self.params
+        if self.continuous and p.verify_margin is not None:
+            raise ParameterError(
+                "verify_margin is only defined for discrete actions (it looks up the proposed action's Q); "
+                "set verify_margin=None with action_dim"
+            )
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.exploration = EpsilonSchedule(p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
+        action_width = self.action_dim if self.continuous else self.n_actions
+        self.art = FusionART(
+            [
+                Channel(self.state_dim, p.alpha[0], p.beta[0], p.gamma[0], p.rho[0], p.complement_state),
+                Channel(action_width, p.alpha[1], p.beta[1], p.gamma[1], p.rho[1], self.continuous),
+                Channel(1, p.alpha[2], p.beta[2], p.gamma[2], p.rho[2], True),
+            ],
+            perfect_mismatch=p.perfect_mismatch,
+        )
+        self._all_valid = None if self.continuous else np.ones(self.n_actions, dtype=bool)
+        self._eye = None if self.continuous else np.eye(self.n_actions)
+        self.last_decision = Decision(None, None, False)
+
+    # ----------------------------------------------------------------- the public verbs
+    @property
+    def n_nodes(self) -> int:
+        """Committed nodes of the network."""
+        return self.art.n_nodes
+
+    @property
+    def epsilon(self) -> float:
+        """Current exploration rate (``exploration.step()`` advances it by one trial)."""
+        return self.exploration.value
+
+    def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
+        """Choose an action for ``state``: random with probability epsilon if ``explore``, else greedy.
+
+        ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited.
+        """
+        x1 = self.art.code(STATE, state, "state")
+        if self.continuous:
+            if explore and self.rng.random() < self.exploration.value:
+                self.last_decision = Decision(None, None, True)
+                return self.rng.random(self.action_dim)
+            return self._act_continuous(x1)
+        valid = self._mask(mask, "mask")
+        if explore and self.rng.random() < self.exploration.value:
+            self.last_decision = Decision(None, None, True)
+            return self._random_valid(valid)
+        if self.selection == "enumerate":
+            actions = np.flatnonzero(valid)
+            q, nodes = self._lookup(x1, actions)
+            best = self._argmax_random(q)
+            self.last_decision = Decision(_node(nodes[best], self.art), float(q[best]), False)
+            return int(actions[best])
+        return self._act_direct(x1, valid)
+
+    def learn(
+        self,
+        state: object,
+        action: object,
+        reward: float,
+        next_state: object,
+        done: bool,
+        next_mask: object = None,
+        next_action: object = None,
+    ) -> float:
+        """Learn one transition by the TD rule (eq 10) and return the new Q(state, action).
+
+        At a terminal step (``done``) max Q(s') is the reward itself under
+        ``terminal_value="reward"`` (1 on reaching the goal), else 0. SARSA needs ``next_action``.
+        """
+        p = self.params
+        x1 = self.art.code(STATE, state, "state")
+        x2 = self._code_action(action)
+        reward = float(reward)
+        if not np.isfinite(reward):
+            raise fail("reward", reward, "a finite number")
+        q = self._q_coded(x1, x2)
+        if done:
+            future = reward if p.terminal_value == "reward" else 0.0
+        else:
+            y1 = self.art.code(STATE, next_state, "next_state")
+            if p.td_rule == "sarsa":
+                if next_action is None:
+                    raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
+                future = self._q_coded(y1, self._code_action(next_action))
+            else:
+                future = self._max_q(y1, next_mask)
+        td = reward + p.discount * future - q
+        q_new = q + p.learning_rate * td * (1.0 - q) if p.bounded else q + p.learning_rate * td
+        q_new = min(1.0, max(0.0, q_new))
+        self._learn(x1, x2, q_new)
+        return q_new
+
+    def q_value(self, state: object, action: object) -> float:
+        """Q(state, action) read from the resonating node (``initial_q`` when none is known)."""
+        return self._q_coded(self.art.code(STATE, state, "state"), self._code_action(action))
+
+    # ----------------------------------------------------------------- direct code access
+    def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
+        j = self._direct_search(x1, valid, verify=self.params.verify_margin is not None)
+        if j == self.art.uncommitted:
+            self.last_decision = Decision(None, self.params.initial_q, False)
+            return self._random_valid(valid)
+        row = self.art.weights(ACTION)[j] * valid
+        self.last_decision = Decision(j, self._readout()[j], False)
+        if row.max() <= 0.0:
+            return self._random_valid(valid)
+        return int(self._argmax_random(row))
+
+    def _act_continuous(self, x1: np.ndarray) -> np.ndarray:
+        j = self._direct_search(x1, None, verify=False)
+        if j == self.art.uncommitted:
+            self.last_decision = Decision(None, self.params.initial_q, False)
+            return self.rng.random(self.action_dim)
+        self.last_decision = Decision(j, self._readout()[j], False)
+        return self._box_centre(self.art.weights(ACTION)[j])
+
+    def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool) -> int:
+        """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking."""
+        art, p = self.art, self.params
+        n = art.uncommitted
+        o1 = art.overlap(STATE, x1)
+        w2 = art.weights(ACTION)
+        o2 = art.norms(ACTION) if valid is None else w2 @ valid.astype(np.float64)
+        readout = self._readout()
+        choice = art.choice((o1, o2, art.weights(REWARD)[:, 0]))
+        ok = np.ones(n + 1, dtype=bool)
+        if p.containment is not None:
+            eligible = o1 >= p.containment * art.norms(STATE)
+            eligible[n] = True
+            choice[~eligible] = -np.inf
+            ok &= eligible
+        if p.selection_reward_vigilance:
+            ok &= art.weights(REWARD)[:, 0] >= p.rho[REWARD]
+        if verify and n > 0:
+            actions = np.flatnonzero(valid)
+            q_valid, _ = self._lookup(x1, actions)
+            q_of_action = np.full(self.n_actions, -np.inf)
+            q_of_action[actions] = q_valid
+            proposed = np.argmax(w2[:n] * valid, axis=1)
+            ok[:n] &= q_of_action[proposed] >= readout[:n] - p.verify_margin
+        ok[n] = True
+        state_match = art.match(STATE, x1, o1)
+        state_match[n] = 1.0
+        j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
+        return j
+
+    def _max_q(self, y1: np.ndarray, next_mask: object) -> float:
+        if self.selection == "enumerate":
+            valid = self._mask(next_mask, "next_mask")
+            q, _ = self._lookup(y1, np.flatnonzero(valid))
+            return float(q.max())
+        valid = None if self.continuous else self._mask(next_mask, "next_mask")
+        j = self._direct_search(y1, valid, verify=False)
+        return self.params.initial_q if j == self.art.uncommitted else float(self._readout()[j])
+
+    # ----------------------------------------------------------------- Q look-ups
+    def _lookup(self, x1: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Q(s, a) for several discrete actions in one pass: (S, onehot(a), (1, 1)), no reward choice."""
+        art, p = self.art, self.params
+        n = art.uncommitted
+        o1 = art.overlap(STATE, x1)
+        state_match = art.match(STATE, x1, o1)
+        state_match[n] = 1.0
+        w2 = art.weights(ACTION)[:, actions]
+        choice = (p.gamma[STATE] * o1 * art.inverse_denominator(STATE))[:, None] + (
+            p.gamma[ACTION] * w2 * art.inverse_denominator(ACTION)[:, None]
+        )
+        ok = w2 >= p.rho[ACTION]
+        ok[n] = True
+        nodes = np.argmax(choice, axis=0)
+        for column in np.flatnonzero(~(ok[nodes, np.arange(actions.size)] & (state_match[nodes] >= p.rho[STATE]))):
+            nodes[column] = first_resonant(choice[:, column], state_match, ok[:, column], p.rho[STATE])[0]
+        q = self._readout()[nodes]
+        q[nodes == n] = p.initial_q
+        return q, nodes
+
+    def _q_coded(self, x1: np.ndarray, x2: np.ndarray) -> float:
+        if not self.continuous:
+            q, _ = self._lookup(x1, np.array([int(np.argmax(x2))]))
+            return float(q[0])
+        art, p = self.art, self.params
+        n = art.uncommitted
+        o1 = art.overlap(STATE, x1)
+        o2 = art.overlap(ACTION, x2)
+        choice = art.choice((o1, o2, None))
+        ok = art.match(ACTION, x2, o2) >= p.rho[ACTION]
+        ok[n] = True
+        state_match = art.match(STATE, x1, o1)
+        state_match[n] = 1.0
+        j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
+        return p.initial_q if j == n else float(self._readout()[j])
+
+    # ----------------------------------------------------------------- learning
+    def _learn(self, x1: np.ndarray, x2: np.ndarray, q_new: float) -> int:
+        art, p = self.art, self.params
+        n = art.uncommitted
+        x3 = np.array([q_new, 1.0 - q_new])
+        o1 = art.overlap(STATE, x1)
+        if self.continuous:
+            o2 = art.overlap(ACTION, x2)
+        else:
+            o2 = art.weights(ACTION)[:, int(np.argmax(x2))]
+        o3 = np.minimum(art.weights(REWARD), x3).sum(axis=1)
+        ok = (art.match(ACTION, x2, o2) >= p.rho[ACTION]) & (o3 >= p.rho[REWARD])
+        if p.q_window is not None:
+            gap = q_new - self._readout()
+            ok &= (gap >= p.q_window[0]) & (gap <= p.q_window[1])
+        ok[n] = True
+        state_match = art.match(STATE, x1, o1)
+        state_match[n] = 1.0
+        j, overwrite = first_resonant(art.choice((o1, o2, o3)), state_match, ok, p.rho[STATE], p.perfect_mismatch)
+        return art.learn_node((x1, x2, x3), j, overwrite)
+
+    # ----------------------------------------------------------------- helpers
+    def _readout(self) -> np.ndarray:
+        w3 = self.art.weights(REWARD)
+        if self.params.q_readout == "lower":
+            return w3[:, 0]
+        return 0.5 * (w3[:, 0] + 1.0 - w3[:, 1])
+
+    def _box_centre(self, w2: np.ndarray) -> np.ndarray:
+        d = self.action_dim
+        return np.clip(0.5 * (w2[:d] + 1.0 - w2[d:]), 0.0, 1.0)
+
+    def _code_action(self, action: object) -> np.ndarray:
+        if self.continuous:
+            return self.art.code(ACTION, action, "action")
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        if not 0 <= action < self.n_actions:
+            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        return self._eye[int(action)]
+
+    def _mask(self, mask: object, name: str) -> np.ndarray:
+        if mask is None:
+            return self._all_valid
+        valid = np.asarray(mask)
+        if valid.shape != (self.n_actions,) or valid.dtype.kind not in "biu":
+            raise fail(name, mask, f"{self.n_actions} booleans, one per action")
+        valid = valid.astype(bool)
+        if not valid.any():
+            raise ParameterError(f"{name} marks no action as valid: at least one action must be allowed")
+        return valid
+
+    def _random_valid(self, valid: np.ndarray) -> int:
+        actions = np.flatnonzero(valid)
+        return int(actions[self.rng.integers(actions.size)])
+
+    def _argmax_random(self, values: np.ndarray) -> int:
+        best = np.flatnonzero(values == values.max())
+        return int(best[0] if best.size == 1 else best[self.rng.integers(best.size)])
+
+    # ----------------------------------------------------------------- persistence
+    def save(self, path: str | os.PathLike) -> None:
+        """Save the agent (parameters, network, random state, schedule) to a ``.npz`` file."""
+        header = {
+            "class": "TDFalcon",
+            "state_dim": self.state_dim,
+            "n_actions": self.n_actions,
+            "action_dim": self.action_dim,
+            "selection": self.selection,
+            "seed": self.seed,
+            "preset": self.preset,
+            "parameters": self.params.to_dict(),
+            "rng_state": self.rng.bit_generator.state,
+            "trial": self.exploration.trial,
+        }
+        arrays = {f"w{k}": np.array(self.art.weights(k)) for k in range(3)}
+        save_archive(path, header, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TDFalcon:
+        """Load an agent saved by ``save``; it makes exactly the decisions the saved one would."""
+        header, arrays = load_archive(path, "TDFalcon")
+        params = dict(header["parameters"])
+        for name in ("alpha", "beta", "gamma", "rho", "q_window"):
+            if params.get(name) is not None:
+                params[name] = tuple(params[name])
+        if isinstance(params.get("complement_state"), list):
+            params["complement_state"] = tuple(params["complement_state"])
+        agent = cls(
+            header["state_dim"],
+            n_actions=header["n_actions"],
+            action_dim=header["action_dim"],
+            selection=header["selection"],
+            seed=header["seed"],
+            preset=header["preset"],
+            **params,
+        )
+        agent.art.set_weights([arrays[f"w{k}"] for k in range(3)])
+        agent.rng.bit_generator.state = header["rng_state"]
+        agent.exploration.trial = int(header["trial"])
+        return agent
+
+
+def _node(index: int, art: FusionART) -> int | None:
+    return None if index == art.uncommitted else int(index)

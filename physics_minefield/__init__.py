@@ -1,0 +1,15 @@
+"""The minefield task of the paper on a pymunk world, as Gymnasium environments, with experiments.
+
+Importing the package registers ``Minefield-v0``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from physics_minefield.env import MinefieldEnv
+from physics_minefield.layout import Layout
+from physics_minefield.motion import Move
+
+__all__ = ["Layout", "MinefieldEnv", "Move"]
+
+if "Minefield-v0" not in registry:
+    register(id="Minefield-v0", entry_point="physics_minefield.env:MinefieldEnv")

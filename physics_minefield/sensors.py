@@ -1,0 +1,70 @@
+"""The vehicle's sensors: five sonar rays cast through pymunk, and the target bearing.
+
+A sonar reading is ``1/d`` with ``d`` the distance to the first mine or wall counted in moves
+along the ray. With ``L`` the length of one move in that direction and ``h`` the hit distance,
+the grid-faithful mode uses ``d = ceil(h / L)`` (exactly the reference code's cell counts);
+the continuous mode uses ``d = max(h / L, 1)``, capped at ``max_range`` moves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from physics_minefield.layout import octant
+from physics_minefield.world import MinefieldWorld
+
+SONAR_OFFSETS = (-2, -1, 0, 1, 2)  # sonar directions in octants relative to the heading (-90 .. +90 degrees)
+_ROUNDING_GUARD = 1e-9  # keeps a distance that is an exact integer from rounding up
+_BEARINGS = [tuple(1.0 if i == k else 0.0 for i in range(8)) for k in range(8)]
+_NO_BEARING = (0.0,) * 8
+
+
+def sonar_distances(
+    world: MinefieldWorld,
+    position: tuple[float, float],
+    directions: Sequence[tuple[float, float]],
+    max_range: float,
+) -> tuple[list[float], list[tuple[float, float]]]:
+    """Distances to the first mine or wall along each direction, in move lengths, and the hit points.
+
+    ``directions`` holds one move vector each (its length is one move). Each ray is clipped
+    to the field's walls, then cast through the pymunk space for mines; one that meets
+    nothing within ``max_range`` moves reports ``max_range``.
+    """
+    x, y = position
+    high = world.size - 0.5
+    distances, ends = [], []
+    for dx, dy in directions:
+        reach = max_range
+        if dx:
+            reach = min(reach, ((high if dx > 0 else -0.5) - x) / dx)
+        if dy:
+            reach = min(reach, ((high if dy > 0 else -0.5) - y) / dy)
+        reach = max(reach, 0.0)
+        alpha = world.ray((x, y), (x + dx * reach, y + dy * reach))
+        if alpha is not None:
+            reach *= alpha
+        distances.append(reach)
+        ends.append((x + dx * reach, y + dy * reach))
+    return distances, ends
+
+
+def sonar_readings(distances: Sequence[float], mode: str) -> list[float]:
+    """Turn distances in moves into readings 1/d (grid: d rounded up to whole moves)."""
+    if mode == "grid":
+        return [1.0 / max(math.ceil(d - _ROUNDING_GUARD), 1) for d in distances]
+    return [1.0 / max(d, 1.0) for d in distances]
+
+
+def bearing_onehot(vehicle: tuple[float, float], target: tuple[float, float], heading: int) -> tuple[float, ...]:
+    """One-hot octant of the target relative to the heading, from the signs of (dx, dy)."""
+    dx, dy = target[0] - vehicle[0], target[1] - vehicle[1]
+    if dx == 0 and dy == 0:
+        return _NO_BEARING
+    return _BEARINGS[(octant(dx, dy) - heading) % 8]
+
+
+def angle_octant(angle: float) -> int:
+    """Octant 0..7 (0 = north, clockwise) nearest to a direction angle in radians (y downward)."""
+    return int(round((angle + math.pi / 2) / (math.pi / 4))) % 8

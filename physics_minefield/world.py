@@ -1,0 +1,141 @@
+"""The pymunk world of the minefield: walls, mine circles and the vehicle body.
+
+Mines are static sensor circles at cell centres, so touching one is reported by pymunk's
+collision callback without a physical bounce; walls are four static segments on the field's
+edge. Moves are swept with a radius query so that no move passes through a mine.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pymunk
+
+MINE_RADIUS = 0.35  # cells; mine + vehicle radius < sqrt(2)/2 keeps diagonal gaps free
+VEHICLE_RADIUS = 0.15  # cells
+VEHICLE, MINE, WALL = 1, 2, 3  # collision types and category bits
+_CATEGORY = {VEHICLE: 0b001, MINE: 0b010, WALL: 0b100}
+MINES_ONLY = pymunk.ShapeFilter(mask=_CATEGORY[MINE])
+SETTLE_STEP = 1e-6  # seconds: a physics step with the vehicle at rest
+PENETRATION = 0.01  # cells past first contact that a blocked move goes, so the contact registers
+
+
+class MinefieldWorld:
+    """A pymunk space holding one field; reports mine and wall contacts of the vehicle."""
+
+    def __init__(self, size: int, mine_radius: float = MINE_RADIUS, vehicle_radius: float = VEHICLE_RADIUS) -> None:
+        if mine_radius + vehicle_radius >= math.sqrt(0.5):
+            raise ValueError(
+                f"mine_radius + vehicle_radius = {mine_radius + vehicle_radius:g} is not allowed: "
+                "expected less than 0.707 so that a diagonal move between two mines is free"
+            )
+        self.size = size
+        self.mine_radius = mine_radius
+        self.vehicle_radius = vehicle_radius
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, 0.0)
+        low, high = -0.5, size - 0.5
+        corners = [(low, low), (high, low), (high, high), (low, high)]
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            wall = pymunk.Segment(self.space.static_body, a, b, 0.0)
+            self._tag(wall, WALL)
+            self.space.add(wall)
+        self.body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0.0, vehicle_radius))
+        self.vehicle = pymunk.Circle(self.body, vehicle_radius)
+        self._tag(self.vehicle, VEHICLE)
+        self.space.add(self.body, self.vehicle)
+        self._mines: list[pymunk.Circle] = []
+        self.contacts: list[int] = []
+        self.space.on_collision(VEHICLE, MINE, begin=self._on_contact)
+        self.space.on_collision(VEHICLE, WALL, begin=self._on_contact)
+
+    @staticmethod
+    def _tag(shape: pymunk.Shape, kind: int) -> None:
+        shape.collision_type = kind
+        shape.filter = pymunk.ShapeFilter(categories=_CATEGORY[kind])
+        shape.sensor = kind == MINE
+
+    def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: dict) -> None:
+        kinds = {shape.collision_type for shape in arbiter.shapes}
+        self.contacts.append(MINE if MINE in kinds else WALL)
+        arbiter.process_collision = False
+
+    def set_field(self, mines: Sequence[tuple[float, float]], vehicle: tuple[float, float]) -> None:
+        """Replace the mines and put the vehicle at rest at ``vehicle``.
+
+        Mine shapes are reused across fields (moved, then the static index rebuilt): creating
+        pymunk shapes costs far more than moving them.
+        """
+        while len(self._mines) < len(mines):
+            mine = pymunk.Circle(self.space.static_body, self.mine_radius)
+            self._tag(mine, MINE)
+            self._mines.append(mine)
+            self.space.add(mine)
+        while len(self._mines) > len(mines):
+            self.space.remove(self._mines.pop())
+        for shape, (x, y) in zip(self._mines, mines):
+            shape.unsafe_set_offset((float(x), float(y)))
+        self.space.reindex_static()
+        self.place(vehicle)
+
+    def place(self, position: tuple[float, float]) -> None:
+        """Put the vehicle at ``position`` at rest, with no contacts pending."""
+        self.body.position = position
+        self.body.velocity = (0.0, 0.0)
+        self.body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(self.body)
+        self.space.step(SETTLE_STEP)  # lets pymunk drop contacts of the old pose (else no new begin)
+        self.contacts.clear()
+
+    def sweep_move(self, destination: tuple[float, float], duration: float = 1.0) -> tuple[float, float] | None:
+        """Move the vehicle to ``destination`` in one physics step, stopping just inside the first mine.
+
+        Returns the first contact point of the vehicle's centre, or None if the path is free.
+        The contact itself is reported by pymunk's callback during the step.
+        """
+        start = self.body.position
+        hit = self.space.segment_query_first(start, destination, self.vehicle_radius, MINES_ONLY)
+        end = pymunk.Vec2d(*destination)
+        contact = None
+        if hit is not None:
+            length = (end - start).length
+            fraction = min(1.0, hit.alpha + PENETRATION / length) if length > 0 else 1.0
+            end = start + (end - start) * fraction
+            contact = (float(hit.point.x), float(hit.point.y))
+        self.body.velocity = (end - start) / duration
+        self.space.step(duration)
+        self.body.velocity = (0.0, 0.0)
+        self.body.position = end
+        self.space.reindex_shapes_for_body(self.body)
+        return contact
+
+    def ray(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
+        """Fraction of the segment start->end at which it first meets a mine, or None."""
+        hit = self.space.segment_query_first(start, end, 0.0, MINES_ONLY)
+        return None if hit is None else hit.alpha
+
+    @property
+    def position(self) -> tuple[float, float]:
+        """The vehicle's centre in cells."""
+        p = self.body.position
+        return (float(p.x), float(p.y))
+
+    def mine_positions(self) -> list[tuple[float, float]]:
+        """Centres of the mines now in the space."""
+        return [(float(m.offset.x), float(m.offset.y)) for m in self._mines]
+
+    def __getstate__(self) -> dict:
+        return {
+            "size": self.size,
+            "mine_radius": self.mine_radius,
+            "vehicle_radius": self.vehicle_radius,
+            "mines": self.mine_positions(),
+            "vehicle": self.position,
+            "velocity": (float(self.body.velocity.x), float(self.body.velocity.y)),
+        }
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["size"], state["mine_radius"], state["vehicle_radius"])  # type: ignore[misc]
+        self.set_field(state["mines"], state["vehicle"])
+        self.body.velocity = state["velocity"]

@@ -1,0 +1,133 @@
+"""Drawing a scene to an RGB frame with OpenCV, anti-aliased; static layers are cached."""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from render.scene import Scene
+
+# RGB colours of the frame
+BACKGROUND = (244, 241, 232)
+GRID = (214, 208, 194)
+WALL = (70, 70, 70)
+MINE = (60, 60, 60)
+TARGET = (40, 170, 80)
+VEHICLE = (30, 90, 230)  # kept unique in the frame so a test can find the vehicle
+TRAIL = (120, 150, 220)
+HUD_BACKGROUND = (30, 30, 36)
+HUD_TEXT = (240, 240, 240)
+OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
+_SHIFT = 4  # fractional bits of OpenCV's sub-pixel coordinates
+_ONE = 1 << _SHIFT
+
+
+class Geometry:
+    """Pixel layout of a frame: a heads-up band on top and the square field below."""
+
+    def __init__(self, cells: int, size: int) -> None:
+        self.size = size
+        self.band = max(16, size // 16)
+        self.field_px = size - self.band - 8
+        self.scale = self.field_px / cells
+        self.left = (size - self.field_px) / 2.0
+        self.top = self.band + 4.0
+        self.cells = cells
+
+    def point(self, p: tuple[float, float]) -> tuple[int, int]:
+        """Sub-pixel fixed-point coordinates of a field point, for OpenCV's ``shift`` argument."""
+        return (
+            int(round((self.left + (p[0] + 0.5) * self.scale) * _ONE)),
+            int(round((self.top + (p[1] + 0.5) * self.scale) * _ONE)),
+        )
+
+    def length(self, cells: float) -> int:
+        """A length in cells as a fixed-point pixel count."""
+        return max(1, int(round(cells * self.scale * _ONE)))
+
+
+def ray_colour(reading: float) -> tuple[int, int, int]:
+    """Sonar colour from far (reading near 0: green) to touching (reading 1: red)."""
+    r = float(np.clip(reading, 0.0, 1.0))
+    return (int(60 + 190 * r), int(190 - 150 * r), 60)
+
+
+@lru_cache(maxsize=16)
+def _static_layer(
+    cells: int, mines: tuple, mine_radius: float, target: tuple, size: int
+) -> np.ndarray:
+    g = Geometry(cells, size)
+    frame = np.empty((size, size, 3), dtype=np.uint8)
+    frame[:] = BACKGROUND
+    frame[: g.band] = HUD_BACKGROUND
+    thickness = 1 if cells > 48 else max(1, size // 512)
+    if cells <= 128:
+        for i in range(cells + 1):
+            a = g.point((i - 0.5, -0.5))
+            b = g.point((i - 0.5, cells - 0.5))
+            cv2.line(frame, a, b, GRID, thickness, cv2.LINE_AA, _SHIFT)
+            a = g.point((-0.5, i - 0.5))
+            b = g.point((cells - 0.5, i - 0.5))
+            cv2.line(frame, a, b, GRID, thickness, cv2.LINE_AA, _SHIFT)
+    cv2.rectangle(frame, g.point((-0.5, -0.5)), g.point((cells - 0.5, cells - 0.5)), WALL, 2, cv2.LINE_AA, _SHIFT)
+    for m in mines:
+        cv2.circle(frame, g.point(m), g.length(mine_radius), MINE, -1, cv2.LINE_AA, _SHIFT)
+    half = 0.38
+    tx, ty = target
+    cv2.rectangle(frame, g.point((tx - half, ty - half)), g.point((tx + half, ty + half)), TARGET, -1,
+                  cv2.LINE_AA, _SHIFT)
+    frame.flags.writeable = False
+    return frame
+
+
+def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
+    """Draw ``scene`` into a new ``(size, size, 3)`` RGB ``uint8`` frame."""
+    if not isinstance(size, int) or size < 64 or size % 2:
+        raise ValueError(f"size={size!r} is not allowed: expected an even number of pixels >= 64")
+    g = Geometry(scene.size, size)
+    frame = _static_layer(scene.size, tuple(scene.mines), scene.mine_radius, scene.target, size).copy()
+    if len(scene.trail) > 1:
+        points = np.array([g.point(p) for p in scene.trail], dtype=np.int32).reshape(-1, 1, 2)
+        cv2.polylines(frame, [points], False, TRAIL, max(1, size // 256), cv2.LINE_AA, _SHIFT)
+    for ray in scene.rays:
+        cv2.line(frame, g.point(ray.start), g.point(ray.end), ray_colour(ray.reading), 1, cv2.LINE_AA, _SHIFT)
+    centre = g.point(scene.vehicle)
+    radius = max(g.length(scene.vehicle_radius * 1.6), 3 * _ONE)
+    cv2.circle(frame, centre, radius, VEHICLE, -1, cv2.LINE_AA, _SHIFT)
+    tip = (
+        centre[0] + int(round(2.2 * radius * math.cos(scene.heading))),
+        centre[1] + int(round(2.2 * radius * math.sin(scene.heading))),
+    )
+    cv2.line(frame, centre, tip, VEHICLE, max(1, size // 200), cv2.LINE_AA, _SHIFT)
+    _text(frame, scene.hud, g)
+    if scene.outcome is not None:
+        _banner(frame, scene.outcome.upper(), OUTCOME_COLOURS.get(scene.outcome, HUD_TEXT))
+    return frame
+
+
+def end_card(scene: Scene, size: int, text: str) -> np.ndarray:
+    """A frame that closes an episode: the final scene dimmed, with its outcome written large."""
+    frame = draw_scene(scene, size)
+    frame = (frame.astype(np.uint16) * 2 // 5).astype(np.uint8)
+    _banner(frame, text, OUTCOME_COLOURS.get(scene.outcome or "", HUD_TEXT))
+    return frame
+
+
+def _text(frame: np.ndarray, text: str, g: Geometry) -> None:
+    if not text:
+        return
+    scale = g.band / 40.0
+    cv2.putText(frame, text, (6, int(g.band * 0.72)), cv2.FONT_HERSHEY_SIMPLEX, scale, HUD_TEXT, 1, cv2.LINE_AA)
+
+
+def _banner(frame: np.ndarray, text: str, colour: tuple[int, int, int]) -> None:
+    size = frame.shape[0]
+    scale = size / 400.0
+    thickness = max(1, size // 200)
+    (w, h), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)
+    x, y = (frame.shape[1] - w) // 2, size // 2 + h // 2
+    cv2.rectangle(frame, (x - 10, y - h - 10), (x + w + 10, y + 10), HUD_BACKGROUND, -1)
+    cv2.putText(frame, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, thickness, cv2.LINE_AA)
