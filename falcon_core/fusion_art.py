@@ -16,7 +16,7 @@ from falcon_core.coding import complement_code, resolve_indices
 from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector
 
 MATCH_TRACKING_STEP = 0.001  # how far above the failed node's state match the vigilance is raised
-_CACHE_ENTRIES = 2  # overlap vectors kept per channel: the current state and the next one
+_CACHE_ENTRIES = 4  # cached inputs per channel: current and next state, constant query inputs
 
 
 @dataclass(frozen=True)
@@ -108,7 +108,10 @@ class FusionART:
         self._w = [np.ones((self._capacity, c.field_dim)) for c in self.channels]
         self._norm = [np.full(self._capacity, float(c.field_dim)) for c in self.channels]
         self._inv = [1.0 / (c.alpha + n) for c, n in zip(self.channels, self._norm)]
-        self._cache: list[list[tuple[bytes, np.ndarray, np.ndarray]]] = [[] for _ in self.channels]
+        self._cache: list[list[_Cached]] = [[] for _ in self.channels]
+        self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.version = 0  # incremented by every change of the weights
+        self._make_views()
 
     # ----------------------------------------------------------------- read-only views
     @property
@@ -123,19 +126,24 @@ class FusionART:
 
     def weights(self, k: int) -> np.ndarray:
         """Read-only view of channel ``k``'s weights, one row a node, the uncommitted node last."""
-        view = self._w[k][: self._n + 1]
-        view.flags.writeable = False
-        return view
+        return self._views[k][0]
 
     def norms(self, k: int) -> np.ndarray:
         """Read-only view of |w_j^k| for every node (kept up to date incrementally)."""
-        view = self._norm[k][: self._n + 1]
-        view.flags.writeable = False
-        return view
+        return self._views[k][1]
 
     def inverse_denominator(self, k: int) -> np.ndarray:
-        """1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
-        return self._inv[k][: self._n + 1]
+        """Read-only view of 1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
+        return self._views[k][2]
+
+    def _make_views(self) -> None:
+        views = []
+        for k in range(len(self.channels)):
+            triple = (self._w[k][: self._n + 1], self._norm[k][: self._n + 1], self._inv[k][: self._n + 1])
+            for view in triple:
+                view.flags.writeable = False
+            views.append(triple)
+        self._views = views
 
     # ----------------------------------------------------------------- coding and activation
     def code(self, k: int, x: object, name: str = "input") -> np.ndarray:
@@ -147,17 +155,27 @@ class FusionART:
         return complement_code(array, channel.indices)
 
     def overlap(self, k: int, coded: np.ndarray) -> np.ndarray:
-        """|x ^ w_j| for every node, for a coded input of channel ``k`` (cached for repeats)."""
+        """|x ^ w_j| for every node, for a coded input of channel ``k`` (cached, patched on learning)."""
+        return self._cached(k, coded).overlap[: self._n + 1]
+
+    def term(self, k: int, coded: np.ndarray) -> np.ndarray:
+        """gamma_k |x ^ w_j| / (alpha_k + |w_j|) for every node: channel k's share of the choice."""
+        return self._cached(k, coded).term[: self._n + 1]
+
+    def _cached(self, k: int, coded: np.ndarray) -> _Cached:
         key = coded.tobytes()
         entries = self._cache[k]
-        for entry_key, _, values in entries:
-            if entry_key == key:
-                return values[: self._n + 1]
-        values = np.empty(self._capacity)
-        values[: self._n + 1] = np.minimum(self._w[k][: self._n + 1], coded).sum(axis=1)
-        entries.insert(0, (key, coded.copy(), values))
+        for entry in entries:
+            if entry.key == key:
+                return entry
+        n = self._n + 1
+        entry = _Cached(key, coded.copy(), np.empty(self._capacity), np.empty(self._capacity))
+        entry.overlap[:n] = np.minimum(self._w[k][:n], coded).sum(axis=1)
+        np.multiply(entry.overlap[:n], self._inv[k][:n], out=entry.term[:n])
+        entry.term[:n] *= self.channels[k].gamma
+        entries.insert(0, entry)
         del entries[_CACHE_ENTRIES:]
-        return values[: self._n + 1]
+        return entry
 
     def match(self, k: int, coded: np.ndarray, overlap: np.ndarray) -> np.ndarray:
         """The match m_j^k = |x ^ w_j| / |x| of every node (1 when |x| = 0)."""
@@ -177,6 +195,15 @@ class FusionART:
             if overlap is not None and gamma != 0.0:
                 total += gamma * overlap * self._inv[k][: self._n + 1]
         return total
+
+    def choice_of(self, coded: Sequence[np.ndarray | None]) -> np.ndarray:
+        """The choice function for coded inputs (None leaves a channel out), from the cached terms."""
+        total = None
+        for k, x in enumerate(coded):
+            if x is not None and self.channels[k].gamma != 0.0:
+                term = self.term(k, x)
+                total = term.copy() if total is None else total + term
+        return np.zeros(self._n + 1) if total is None else total
 
     # ----------------------------------------------------------------- the whole presentation
     def resonate(self, inputs: Sequence[object], learn: bool = True) -> int:
@@ -222,8 +249,10 @@ class FusionART:
                 self._grow()
             for k in range(len(self.channels)):
                 self._w[k][self._n] = 1.0
+            self._make_views()
             self._refresh(j)
             self._refresh(self._n)
+            self.version += 1
             return j
         for k, channel in enumerate(self.channels):
             row = self._w[k][j]
@@ -234,6 +263,7 @@ class FusionART:
             elif channel.beta > 0.0:
                 row[:] = (1.0 - channel.beta) * row + channel.beta * np.minimum(row, coded[k])
         self._refresh(j)
+        self.version += 1
         return j
 
     def set_weights(self, weights: Sequence[np.ndarray]) -> None:
@@ -251,10 +281,14 @@ class FusionART:
         for k, w in enumerate(weights):
             self._w[k][: n + 1] = w
             self._w[k][n] = 1.0
-        for j in range(n + 1):
-            self._refresh(j)
         for entries in self._cache:
             entries.clear()
+        self._make_views()
+        for k, c in enumerate(self.channels):
+            norm = self._w[k][: n + 1].sum(axis=1)
+            self._norm[k][: n + 1] = norm
+            self._inv[k][: n + 1] = 1.0 / (c.alpha + norm)
+        self.version += 1
 
     def _grow(self) -> None:
         old = self._capacity
@@ -264,20 +298,37 @@ class FusionART:
             w[:old] = self._w[k]
             self._w[k] = w
             norm = np.full(self._capacity, float(c.field_dim))
-            norm[:old] = self._norm[k]
+            norm[:old] = self._norm[k][:old]
             self._norm[k] = norm
-            inv = 1.0 / (c.alpha + norm)
-            self._inv[k] = inv
-            for i, (key, x, values) in enumerate(self._cache[k]):
-                grown = np.empty(self._capacity)
-                grown[:old] = values
-                self._cache[k][i] = (key, x, grown)
+            self._inv[k] = 1.0 / (c.alpha + norm)
+            for entry in self._cache[k]:
+                entry.grow(self._capacity)
 
     def _refresh(self, j: int) -> None:
-        """Recompute node j's norms and patch its entry in every cached overlap vector."""
+        """Recompute node j's norms and patch its entry in every cached overlap and choice term."""
         for k, channel in enumerate(self.channels):
             row = self._w[k][j]
-            self._norm[k][j] = row.sum()
-            self._inv[k][j] = 1.0 / (channel.alpha + self._norm[k][j])
-            for _, x, values in self._cache[k]:
-                values[j] = np.minimum(row, x).sum()
+            norm = float(row.sum())
+            inv = 1.0 / (channel.alpha + norm)
+            self._norm[k][j] = norm
+            self._inv[k][j] = inv
+            for entry in self._cache[k]:
+                overlap = float(np.minimum(row, entry.x).sum())
+                entry.overlap[j] = overlap
+                entry.term[j] = channel.gamma * overlap * inv
+
+
+class _Cached:
+    """One cached input of a channel: its overlap and choice term with every node."""
+
+    __slots__ = ("key", "x", "overlap", "term")
+
+    def __init__(self, key: bytes, x: np.ndarray, overlap: np.ndarray, term: np.ndarray) -> None:
+        self.key, self.x, self.overlap, self.term = key, x, overlap, term
+
+    def grow(self, capacity: int) -> None:
+        for name in ("overlap", "term"):
+            old = getattr(self, name)
+            new = np.empty(capacity)
+            new[: old.size] = old
+            setattr(self, name, new)

@@ -35,6 +35,10 @@ class FalconParameters:
     td_rule: str = "q"  # "q" (Q-learning, max over next actions) or "sarsa"
     bounded: bool = True  # bounded update Q + a TD (1 - Q) (eq 10), else Q + a TD
     terminal_value: str = "reward"  # max Q(s') at a terminal step: "reward" (1 at the goal) or "zero"
+    terminal_rule: str = "bootstrap"  # at a terminal step: "bootstrap" (eq 10 with terminal_value) or
+    #   "direct" (Q := the terminal reward, as the reference code's Java port does)
+    learn_reward_choice: bool = True  # reward channel in the learning choice (the Java port: False)
+    lookup_vigilance: bool = True  # state and action vigilance in Q look-ups (the Java port: False)
     complement_state: Any = "all"  # which raw state entries to complement-code: "all", "none", indices
     verify_margin: float | None = None  # DA verification margin d, >= 0; None switches it off
     containment: float | None = None  # DA containment threshold c, in [0, 1]; None switches it off
@@ -64,8 +68,10 @@ class FalconParameters:
             )
         check_choice("td_rule", self.td_rule, ("q", "sarsa"))
         check_choice("terminal_value", self.terminal_value, ("reward", "zero"))
+        check_choice("terminal_rule", self.terminal_rule, ("bootstrap", "direct"))
         check_choice("q_readout", self.q_readout, ("lower", "centre"))
-        for name in ("bounded", "selection_reward_vigilance", "perfect_mismatch"):
+        for name in ("bounded", "selection_reward_vigilance", "perfect_mismatch", "learn_reward_choice",
+                     "lookup_vigilance"):
             check_choice(name, getattr(self, name), (True, False))
         if self.verify_margin is not None:
             set_(self, "verify_margin", check_range("verify_margin", self.verify_margin, 0.0, 1.0))

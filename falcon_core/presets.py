@@ -43,9 +43,14 @@ PRESETS = MappingProxyType(
                 "selection_reward_vigilance": False,
             }
         ),
-        # The reference code's action-enumeration defaults.
+        # The reference code's action-enumeration defaults, with its Java port's search: the
+        # reward channel left out of the learning choice, and look-ups that take the choice
+        # winner without a vigilance test. Without the first, AE collapses into a few general
+        # nodes whose Q sinks to 0 (about 25% success); with both it reaches 96% with ~700 nodes.
         "reference": MappingProxyType(
             {
+                "learn_reward_choice": False,
+                "lookup_vigilance": False,
                 "alpha": (0.1, 0.1, 0.1),
                 "beta": (1.0, 1.0, 1.0),
                 "gamma": (THIRD, THIRD, THIRD),

@@ -89,8 +89,11 @@ class TDFalcon:
             ],
             perfect_mismatch=p.perfect_mismatch,
         )
+        self._coded: dict[bytes, np.ndarray] = {}
+        self._lookups: tuple | None = None  # (state key, network version) -> Q of every action
         self._all_valid = None if self.continuous else np.ones(self.n_actions, dtype=bool)
         self._eye = None if self.continuous else np.eye(self.n_actions)
+        self._ones_action = np.ones(2 * self.action_dim) if self.continuous else None
         self.last_decision = Decision(None, None, False)
 
     # ----------------------------------------------------------------- the public verbs
@@ -109,7 +112,7 @@ class TDFalcon:
 
         ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited.
         """
-        x1 = self.art.code(STATE, state, "state")
+        x1 = self._code_state(state, "state")
         if self.continuous:
             if explore and self.rng.random() < self.exploration.value:
                 self.last_decision = Decision(None, None, True)
@@ -120,11 +123,12 @@ class TDFalcon:
             self.last_decision = Decision(None, None, True)
             return self._random_valid(valid)
         if self.selection == "enumerate":
-            actions = np.flatnonzero(valid)
-            q, nodes = self._lookup(x1, actions)
+            q = self._q_all(x1, valid)
             best = self._argmax_random(q)
-            self.last_decision = Decision(_node(nodes[best], self.art), float(q[best]), False)
-            return int(actions[best])
+            actions, nodes = self._lookups[2], self._lookups[3]
+            node = nodes[int(np.searchsorted(actions, best))]
+            self.last_decision = Decision(_node(node, self.art), float(q[best]), False)
+            return best
         return self._act_direct(x1, valid)
 
     def learn(
@@ -143,16 +147,20 @@ class TDFalcon:
         ``terminal_value="reward"`` (1 on reaching the goal), else 0. SARSA needs ``next_action``.
         """
         p = self.params
-        x1 = self.art.code(STATE, state, "state")
+        x1 = self._code_state(state, "state")
         x2 = self._code_action(action)
         reward = float(reward)
         if not np.isfinite(reward):
             raise fail("reward", reward, "a finite number")
         q = self._q_coded(x1, x2)
+        if done and p.terminal_rule == "direct":
+            q_new = min(1.0, max(0.0, reward))
+            self._learn(x1, x2, q_new)
+            return q_new
         if done:
             future = reward if p.terminal_value == "reward" else 0.0
         else:
-            y1 = self.art.code(STATE, next_state, "next_state")
+            y1 = self._code_state(next_state, "next_state")
             if p.td_rule == "sarsa":
                 if next_action is None:
                     raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
@@ -167,7 +175,7 @@ class TDFalcon:
 
     def q_value(self, state: object, action: object) -> float:
         """Q(state, action) read from the resonating node (``initial_q`` when none is known)."""
-        return self._q_coded(self.art.code(STATE, state, "state"), self._code_action(action))
+        return self._q_coded(self._code_state(state, "state"), self._code_action(action))
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
@@ -193,37 +201,30 @@ class TDFalcon:
         """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking."""
         art, p = self.art, self.params
         n = art.uncommitted
-        o1 = art.overlap(STATE, x1)
-        w2 = art.weights(ACTION)
-        o2 = art.norms(ACTION) if valid is None else w2 @ valid.astype(np.float64)
-        readout = self._readout()
-        choice = art.choice((o1, o2, art.weights(REWARD)[:, 0]))
+        action_input = self._ones_action if valid is None else valid.astype(np.float64)
+        choice = art.term(STATE, x1) + art.term(ACTION, action_input)
+        choice += art.term(REWARD, _GREEDY_REWARD)
         ok = np.ones(n + 1, dtype=bool)
+        o1 = art.overlap(STATE, x1)
         if p.containment is not None:
-            eligible = o1 >= p.containment * art.norms(STATE)
-            eligible[n] = True
-            choice[~eligible] = -np.inf
-            ok &= eligible
+            ok = o1 >= p.containment * art.norms(STATE)
+            ok[n] = True
+            choice[~ok] = -np.inf
         if p.selection_reward_vigilance:
             ok &= art.weights(REWARD)[:, 0] >= p.rho[REWARD]
         if verify and n > 0:
-            actions = np.flatnonzero(valid)
-            q_valid, _ = self._lookup(x1, actions)
-            q_of_action = np.full(self.n_actions, -np.inf)
-            q_of_action[actions] = q_valid
-            proposed = np.argmax(w2[:n] * valid, axis=1)
+            q_of_action = self._q_all(x1, valid)
+            readout = self._readout()
+            proposed = np.argmax(art.weights(ACTION)[:n] * valid, axis=1)
             ok[:n] &= q_of_action[proposed] >= readout[:n] - p.verify_margin
         ok[n] = True
-        state_match = art.match(STATE, x1, o1)
+        state_match = o1 * (1.0 / x1.sum())
         state_match[n] = 1.0
-        j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
-        return j
+        return first_resonant(choice, state_match, ok, p.rho[STATE])[0]
 
     def _max_q(self, y1: np.ndarray, next_mask: object) -> float:
         if self.selection == "enumerate":
-            valid = self._mask(next_mask, "next_mask")
-            q, _ = self._lookup(y1, np.flatnonzero(valid))
-            return float(q.max())
+            return float(self._q_all(y1, self._mask(next_mask, "next_mask")).max())
         valid = None if self.continuous else self._mask(next_mask, "next_mask")
         j = self._direct_search(y1, valid, verify=False)
         return self.params.initial_q if j == self.art.uncommitted else float(self._readout()[j])
@@ -233,36 +234,54 @@ class TDFalcon:
         """Q(s, a) for several discrete actions in one pass: (S, onehot(a), (1, 1)), no reward choice."""
         art, p = self.art, self.params
         n = art.uncommitted
-        o1 = art.overlap(STATE, x1)
-        state_match = art.match(STATE, x1, o1)
-        state_match[n] = 1.0
         w2 = art.weights(ACTION)[:, actions]
-        choice = (p.gamma[STATE] * o1 * art.inverse_denominator(STATE))[:, None] + (
-            p.gamma[ACTION] * w2 * art.inverse_denominator(ACTION)[:, None]
-        )
-        ok = w2 >= p.rho[ACTION]
-        ok[n] = True
+        choice = art.term(STATE, x1)[:, None] + (p.gamma[ACTION] * art.inverse_denominator(ACTION))[:, None] * w2
         nodes = np.argmax(choice, axis=0)
-        for column in np.flatnonzero(~(ok[nodes, np.arange(actions.size)] & (state_match[nodes] >= p.rho[STATE]))):
-            nodes[column] = first_resonant(choice[:, column], state_match, ok[:, column], p.rho[STATE])[0]
+        if p.lookup_vigilance:
+            state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
+            state_match[n] = 1.0
+            ok = w2 >= p.rho[ACTION]
+            ok[n] = True
+            resonant = ok[nodes, np.arange(actions.size)] & (state_match[nodes] >= p.rho[STATE])
+            for column in np.flatnonzero(~resonant):
+                nodes[column] = first_resonant(choice[:, column], state_match, ok[:, column], p.rho[STATE])[0]
         q = self._readout()[nodes]
         q[nodes == n] = p.initial_q
         return q, nodes
 
+    def _q_all(self, x1: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Q(s, a) of every action (-inf where invalid), reused until the network changes."""
+        key = (x1.tobytes(), valid.tobytes(), self.art.version)
+        if self._lookups is not None and self._lookups[0] == key:
+            return self._lookups[1]
+        actions = np.flatnonzero(valid)
+        q_valid, nodes = self._lookup(x1, actions)
+        q = np.full(self.n_actions, -np.inf)
+        q[actions] = q_valid
+        self._lookups = (key, q, actions, nodes)
+        return q
+
     def _q_coded(self, x1: np.ndarray, x2: np.ndarray) -> float:
         if not self.continuous:
-            q, _ = self._lookup(x1, np.array([int(np.argmax(x2))]))
+            action = int(np.argmax(x2))
+            if self._lookups is not None and self._lookups[0][0] == x1.tobytes():
+                key, q, _, _ = self._lookups
+                if key[2] == self.art.version and q[action] > -np.inf:
+                    return float(q[action])
+            q, _ = self._lookup(x1, np.array([action]))
             return float(q[0])
         art, p = self.art, self.params
         n = art.uncommitted
-        o1 = art.overlap(STATE, x1)
         o2 = art.overlap(ACTION, x2)
-        choice = art.choice((o1, o2, None))
-        ok = art.match(ACTION, x2, o2) >= p.rho[ACTION]
+        choice = art.choice_of((x1, x2, None))
+        ok = o2 * (1.0 / x2.sum()) >= p.rho[ACTION]
         ok[n] = True
-        state_match = art.match(STATE, x1, o1)
+        state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
         state_match[n] = 1.0
-        j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
+        if not p.lookup_vigilance:
+            j = int(np.argmax(choice))
+        else:
+            j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
         return p.initial_q if j == n else float(self._readout()[j])
 
     # ----------------------------------------------------------------- learning
@@ -270,23 +289,39 @@ class TDFalcon:
         art, p = self.art, self.params
         n = art.uncommitted
         x3 = np.array([q_new, 1.0 - q_new])
-        o1 = art.overlap(STATE, x1)
         if self.continuous:
             o2 = art.overlap(ACTION, x2)
+            choice = art.term(STATE, x1) + art.term(ACTION, x2)
+            m2 = o2 * (1.0 / x2.sum())
         else:
-            o2 = art.weights(ACTION)[:, int(np.argmax(x2))]
+            m2 = art.weights(ACTION)[:, int(np.argmax(x2))]
+            choice = art.term(STATE, x1) + (p.gamma[ACTION] * m2) * art.inverse_denominator(ACTION)
         o3 = np.minimum(art.weights(REWARD), x3).sum(axis=1)
-        ok = (art.match(ACTION, x2, o2) >= p.rho[ACTION]) & (o3 >= p.rho[REWARD])
+        if p.learn_reward_choice:
+            choice += (p.gamma[REWARD] * o3) * art.inverse_denominator(REWARD)
+        ok = (m2 >= p.rho[ACTION]) & (o3 >= p.rho[REWARD])
         if p.q_window is not None:
             gap = q_new - self._readout()
             ok &= (gap >= p.q_window[0]) & (gap <= p.q_window[1])
         ok[n] = True
-        state_match = art.match(STATE, x1, o1)
+        state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
         state_match[n] = 1.0
-        j, overwrite = first_resonant(art.choice((o1, o2, o3)), state_match, ok, p.rho[STATE], p.perfect_mismatch)
+        j, overwrite = first_resonant(choice, state_match, ok, p.rho[STATE], p.perfect_mismatch)
         return art.learn_node((x1, x2, x3), j, overwrite)
 
     # ----------------------------------------------------------------- helpers
+    def _code_state(self, state: object, name: str) -> np.ndarray:
+        """The complement-coded state, cached for the few raw states a step presents again."""
+        raw = state if isinstance(state, np.ndarray) else np.asarray(state, dtype=np.float64)
+        key = raw.tobytes() + raw.dtype.str.encode()
+        coded = self._coded.get(key)
+        if coded is None:
+            coded = self.art.code(STATE, raw, name)
+            if len(self._coded) >= 4:
+                del self._coded[next(iter(self._coded))]
+            self._coded[key] = coded
+        return coded
+
     def _readout(self) -> np.ndarray:
         w3 = self.art.weights(REWARD)
         if self.params.q_readout == "lower":

@@ -18,7 +18,8 @@ from physics_minefield.layout import (
     layout_from_options,
 )
 from physics_minefield.motion import TURN_AROUND, destination, valid_moves
-from physics_minefield.sensors import SONAR_OFFSETS, bearing_onehot, sonar_distances, sonar_readings
+from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
+from physics_minefield.sensors import ONE_HOT_BEARINGS, SONAR_OFFSETS, bearing_octant, sonar_distances, sonar_readings
 from physics_minefield.world import MINE, MinefieldWorld
 from render.scene import Ray, Scene
 
@@ -77,7 +78,8 @@ class MinefieldEnv(gym.Env):
     ## Arguments
     ``size`` (4-256, default 16), ``n_mines`` (default 10), ``max_steps`` (default 30),
     ``reward_scheme`` ("delayed" or "immediate"), ``sonar_mode`` ("grid" or "continuous"),
-    ``render_mode`` (None or "rgb_array"), ``frame_size`` (pixels, default 512).
+    ``render_mode`` (None or "rgb_array"), ``frame_size`` (pixels, default 512),
+    ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none).
 
     ## Info
     ``action_mask`` (5 booleans), ``shortest_distance`` (Chebyshev, start to target),
@@ -103,8 +105,10 @@ class MinefieldEnv(gym.Env):
         reward_scheme: str = "delayed",
         sonar_mode: str = "grid",
         frame_size: int = 512,
+        noise: str = "",
     ) -> None:
         check_field(size, n_mines)
+        self.noise = parse_noise(noise)
         self.size = size
         self.n_mines = n_mines
         self.max_steps = check_int("max_steps", max_steps, 1)
@@ -127,6 +131,7 @@ class MinefieldEnv(gym.Env):
         self._mask = np.ones(5, dtype=bool)
         self._sonar_ends: list[tuple[float, float]] = []
         self._sonar: list[float] = []
+        self._bearing: tuple[float, ...] = ()
 
     # ----------------------------------------------------------------- gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -200,11 +205,15 @@ class MinefieldEnv(gym.Env):
         directions = [HEADING_STEPS[(self.heading + turn) % 8] for turn in SONAR_OFFSETS]
         position = self.world.position
         distances, self._sonar_ends = sonar_distances(self.world, position, directions, self._sonar_range)
+        relative = bearing_octant(self.cell, self.layout.target, self.heading)
+        if self.noise:
+            distances = noisy_distances(self.noise, distances, self.np_random)
+            relative = relative if relative is None else noisy_octant(self.noise, relative, self.np_random)
         self._sonar = sonar_readings(distances, self.sonar_mode)
+        self._bearing = (0.0,) * OBS_BEARING if relative is None else ONE_HOT_BEARINGS[relative]
 
     def _observation(self) -> np.ndarray:
-        bearing = bearing_onehot(self.cell, self.layout.target, self.heading)
-        return np.array([*self._sonar, *bearing], dtype=np.float32)
+        return np.array([*self._sonar, *self._bearing], dtype=np.float32)
 
     def _info(self) -> dict:
         info = {

@@ -16,8 +16,7 @@ from physics_minefield.world import MinefieldWorld
 
 SONAR_OFFSETS = (-2, -1, 0, 1, 2)  # sonar directions in octants relative to the heading (-90 .. +90 degrees)
 _ROUNDING_GUARD = 1e-9  # keeps a distance that is an exact integer from rounding up
-_BEARINGS = [tuple(1.0 if i == k else 0.0 for i in range(8)) for k in range(8)]
-_NO_BEARING = (0.0,) * 8
+ONE_HOT_BEARINGS = [tuple(1.0 if i == k else 0.0 for i in range(8)) for k in range(8)]
 
 
 def sonar_distances(
@@ -53,16 +52,16 @@ def sonar_distances(
 def sonar_readings(distances: Sequence[float], mode: str) -> list[float]:
     """Turn distances in moves into readings 1/d (grid: d rounded up to whole moves)."""
     if mode == "grid":
-        return [1.0 / max(math.ceil(d - _ROUNDING_GUARD), 1) for d in distances]
+        return [0.0 if d == math.inf else 1.0 / max(math.ceil(d - _ROUNDING_GUARD), 1) for d in distances]
     return [1.0 / max(d, 1.0) for d in distances]
 
 
-def bearing_onehot(vehicle: tuple[float, float], target: tuple[float, float], heading: int) -> tuple[float, ...]:
-    """One-hot octant of the target relative to the heading, from the signs of (dx, dy)."""
+def bearing_octant(vehicle: tuple[float, float], target: tuple[float, float], heading: int) -> int | None:
+    """Octant 0..7 of the target relative to the heading (None when on the target)."""
     dx, dy = target[0] - vehicle[0], target[1] - vehicle[1]
     if dx == 0 and dy == 0:
-        return _NO_BEARING
-    return _BEARINGS[(octant(dx, dy) - heading) % 8]
+        return None
+    return (octant(dx, dy) - heading) % 8
 
 
 def angle_octant(angle: float) -> int:

@@ -1,0 +1,76 @@
+"""The ablation of direct code access: the paper preset, each switch alone, the pairs, the robust preset."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from physics_minefield.config import ExperimentConfig
+from physics_minefield.experiment import run_many
+from physics_minefield.reproduce import folder_name
+from physics_minefield.storage import atomic_write_text
+from render.plots import plot_curves
+
+#: label -> DA parameters; every variant starts from the paper preset
+VARIANTS = {
+    "paper": {"preset": "paper"},
+    "+complement bearing": {"preset": "paper", "complement_state": "all"},
+    "+verify d=0": {"preset": "paper", "verify_margin": 0.0},
+    "+containment 0.95": {"preset": "paper", "containment": 0.95},
+    "+window": {"preset": "paper", "q_window": (-0.10, 0.20)},
+    "+complement +verify d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
+    "+complement +verify +containment, rho3 0.75": {
+        "preset": "paper", "complement_state": "all", "verify_margin": 0.25, "containment": 0.95,
+        "rho": (0.25, 0.2, 0.75)},
+    "robust": {"preset": "robust"},
+}
+
+
+def ablation(
+    out: str | Path,
+    base: ExperimentConfig,
+    variants: dict[str, dict] | None = None,
+    workers: int = 1,
+    dask: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> str:
+    """Run every variant with the same seeds into ``out``; write ``ablation.md`` and the curves plot."""
+    variants = VARIANTS if variants is None else variants
+    root = Path(out)
+    experiments = {
+        label: (base.replace(agent="da", params=params), root / folder_name(label.replace("+", "plus ")))
+        for label, params in variants.items()
+    }
+    summaries = run_many(experiments, workers, dask, force, progress)
+    plot_curves({k: s["blocks"] for k, s in summaries.items()}, "success", root / "ablation_success.png",
+                "success rate (%)", "Direct code access: ablation", percent=True)
+    text = ablation_markdown(summaries, variants, base)
+    atomic_write_text(root / "ablation.md", text)
+    if progress:
+        print(f"wrote {root / 'ablation.md'}", file=sys.stderr)
+    return text
+
+
+def ablation_markdown(summaries: dict[str, dict], variants: dict[str, dict], base: ExperimentConfig) -> str:
+    """The ablation table as Markdown."""
+    late = next(iter(summaries.values()))["late_trials"]
+    first = base.trials - late + 1
+    lines = [
+        f"# DA ablation: {base.runs} runs x {base.trials} trials, seed {base.seed}; late = trials {first}-{base.trials}",
+        "",
+        "| variant | mean late success % | worst run % | runs >= 90% | nodes | normalized steps | agent us/cycle |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, s in summaries.items():
+        per_run = s["late_success_per_run"]
+        steps = s["late"]["normalized_steps"]["mean"]
+        lines.append(
+            f"| {label} | {s['late']['success']['mean'] * 100:.1f} | {min(per_run) * 100:.1f} | "
+            f"{s['runs_at_90']}/{len(per_run)} | {s['late']['nodes']['mean']:.0f} | "
+            f"{'-' if math.isnan(steps) else f'{steps:.3f}'} | {s['late']['us_agent']['mean']:.0f} |"
+        )
+    lines += ["", "Parameters of each variant (on top of the paper preset):", ""]
+    lines += [f"- {label}: `{params}`" for label, params in variants.items()]
+    return "\n".join(lines) + "\n"

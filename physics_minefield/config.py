@@ -1,0 +1,132 @@
+"""The configuration of an experiment: one frozen dataclass per part, checked on construction.
+
+Unknown keys are refused; every error names the parameter, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from falcon_core import BPParameters, FalconParameters, ParameterError
+from falcon_core.errors import check_choice, check_int
+from falcon_core.presets import PRESETS
+from physics_minefield.layout import check_field
+from physics_minefield.noise import parse_noise
+
+AGENTS = ("da", "ae", "bp")
+ENVS = ("discrete", "continuous")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The task: field, episode length, reward and sensing."""
+
+    kind: str = "discrete"  # "discrete" (Minefield-v0) or "continuous" (MinefieldContinuous-v0)
+    size: int = 16  # cells a side, in [4, 256]
+    n_mines: int = 10  # mines, in [0, size^2 - 2]
+    max_steps: int = 30  # decisions before a time-out, >= 1
+    reward_scheme: str = "delayed"  # "delayed" or "immediate"
+    sonar_mode: str = "grid"  # "grid" (ceil) or "continuous" (unrounded)
+    noise: str = ""  # sensor noise spec, e.g. "sonar_gauss=0.5,bearing_flip=0.1"; "" for none
+
+    def __post_init__(self) -> None:
+        check_choice("env", self.kind, ENVS)
+        check_field(self.size, self.n_mines)
+        check_int("max_steps", self.max_steps, 1)
+        check_choice("reward_scheme", self.reward_scheme, ("delayed", "immediate"))
+        check_choice("sonar_mode", self.sonar_mode, ("grid", "continuous"))
+        parse_noise(self.noise)
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: an agent, its parameters, the task, and how many trials and runs."""
+
+    agent: str = "da"  # "da" (direct code access), "ae" (action enumeration) or "bp" (backprop)
+    trials: int = 3000  # trials (episodes) a run, >= 1
+    runs: int = 1  # independent runs, >= 1
+    seed: int = 0  # base seed; run r draws its own seeds from (seed, r)
+    block: int = 200  # trials a summary block, >= 1
+    env: EnvConfig = field(default_factory=EnvConfig)
+    params: Mapping[str, Any] = field(default_factory=dict)  # agent parameters (preset, rho, ...)
+
+    def __post_init__(self) -> None:
+        check_choice("agent", self.agent, AGENTS)
+        check_int("trials", self.trials, 1)
+        check_int("runs", self.runs, 1)
+        check_int("seed", self.seed, 0)
+        check_int("block", self.block, 1)
+        object.__setattr__(self, "params", dict(self.params))
+        check_agent_params(self.agent, self.params)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready form (the one written to config.json)."""
+        return {
+            "agent": self.agent,
+            "trials": self.trials,
+            "runs": self.runs,
+            "seed": self.seed,
+            "block": self.block,
+            "env": dataclasses.asdict(self.env),
+            "params": {k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()},
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ExperimentConfig:
+        """Build from the ``to_dict`` / TOML form, refusing unknown keys."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError(f"unknown configuration key {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
+        values = dict(data)
+        env = values.pop("env", {})
+        if not isinstance(env, Mapping):
+            raise ParameterError(f"env={env!r} is not allowed: expected a table of environment settings")
+        env_known = {f.name for f in dataclasses.fields(EnvConfig)}
+        env_unknown = sorted(set(env) - env_known)
+        if env_unknown:
+            raise ParameterError(
+                f"unknown env key {env_unknown[0]!r}: expected one of {', '.join(sorted(env_known))}"
+            )
+        params = values.pop("params", {})
+        if not isinstance(params, Mapping):
+            raise ParameterError(f"params={params!r} is not allowed: expected a table of agent parameters")
+        return cls(env=EnvConfig(**env), params=dict(params), **values)
+
+    def replace(self, **changes: Any) -> ExperimentConfig:
+        """A copy with some fields changed (and checked again)."""
+        return dataclasses.replace(self, **changes)
+
+
+def check_agent_params(agent: str, params: Mapping[str, Any]) -> None:
+    """Refuse parameters the chosen agent does not have, or values it does not allow."""
+    values = dict(params)
+    if agent == "bp":
+        known = {f.name for f in dataclasses.fields(BPParameters)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ParameterError(f"unknown parameter {unknown[0]!r} for agent 'bp': expected one of {', '.join(sorted(known))}")
+        BPParameters(**values)
+        return
+    preset = values.pop("preset", None)
+    if preset is None:
+        preset = "robust" if agent == "da" else "reference"
+    if preset not in PRESETS:
+        raise ParameterError(f"preset={preset!r} is not allowed: expected one of {', '.join(map(repr, PRESETS))}")
+    FalconParameters.build(dict(PRESETS[preset]), values)
+
+
+def load_toml(path: str | Path) -> dict:
+    """Read an experiment configuration from a TOML file (same keys as config.json)."""
+    try:
+        with open(path, "rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError:
+        raise ParameterError(f"--config {path}: no such file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError(f"--config {path}: not valid TOML ({error})") from None

@@ -1,0 +1,55 @@
+"""The main job: train DA on the default field, print its learning curve, save a plot and a video."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from physics_minefield.config import ExperimentConfig
+from physics_minefield.experiment import TRIAL_COLUMNS, make_env, run_trials
+from physics_minefield.recording import VideoSettings, record_video
+from physics_minefield.stats import across_runs, blocks
+from physics_minefield.storage import atomic_write_csv, atomic_write_json, check_writable, versions
+from render.plots import plot_curves
+
+
+def demo(
+    out: str | Path = "minefield-demo",
+    trials: int = 1500,
+    seed: int = 0,
+    episodes: int = 4,
+    video: bool = True,
+    progress: bool = True,
+) -> str:
+    """Train DA (robust preset) for ``trials`` trials; write curve, agent and video into ``out``.
+
+    Returns the learning-curve table that is also printed.
+    """
+    folder = check_writable(out)
+    config = ExperimentConfig(agent="da", trials=trials, seed=seed, block=max(1, trials // 10))
+    atomic_write_json(folder / "config.json", {"config": config.to_dict(), "versions": versions()})
+    with tqdm(total=trials, desc="training DA", unit="trial", disable=not progress, file=sys.stderr) as bar:
+        records, agent = run_trials(config, 0, progress=bar.update)
+    atomic_write_csv(folder / "trials.csv", TRIAL_COLUMNS, records)
+    agent.save(folder / "agent.npz")
+    table = blocks(records, config.block)
+    plot_curves({"DA (robust)": across_runs([table])}, "success",
+                folder / "learning_curve.png", "success rate (%)", "TD-FALCON with direct code access",
+                percent=True)
+    lines = ["trials       success  mine  timeout  norm.steps  nodes  us/cycle"]
+    for b in table:
+        lines.append(
+            f"{b['first_trial']:>5}-{b['last_trial']:<5}  {b['success'] * 100:6.1f}%  {b['mine'] * 100:4.0f}%  "
+            f"{b['timeout'] * 100:6.0f}%  {b['normalized_steps']:10.3f}  {b['nodes']:5d}  {b['us_cycle']:8.0f}"
+        )
+    text = "\n".join(lines)
+    if video:
+        env = make_env(config)
+        info = record_video(agent, env, folder / "episodes.mp4", episodes=episodes, seed=seed,
+                            settings=VideoSettings(), progress=progress)
+        text += f"\n\ngreedy episodes in {info['path']}: {', '.join(info['outcomes'])}"
+    text += f"\nwrote {folder}/: learning_curve.png, trials.csv, agent.npz, config.json" + (
+        ", episodes.mp4" if video else "")
+    return text

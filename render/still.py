@@ -1,0 +1,32 @@
+"""Writing single frames as PNG images, atomically."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+def save_png(frame: np.ndarray, path: str | os.PathLike) -> Path:
+    """Write an RGB ``uint8`` frame to ``path`` (a ``.png``) through a temporary file and a rename."""
+    target = Path(path)
+    if target.suffix.lower() != ".png":
+        raise ValueError(f"path={str(path)!r} is not allowed: expected a file name ending in .png")
+    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+        raise ValueError(f"frame must be an (height, width, 3) uint8 RGB array, got {frame.shape} {frame.dtype}")
+    ok, data = cv2.imencode(".png", np.ascontiguousarray(frame[..., ::-1]))
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the PNG")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".png")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data.tobytes())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target

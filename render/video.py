@@ -1,0 +1,135 @@
+"""Streaming video files, chosen by extension: H.264 ``.mp4`` (imageio-ffmpeg), ``.webm`` and ``.avi`` (OpenCV).
+
+Frames are written one at a time, so memory stays flat however long the video. The file is
+written under a temporary name and renamed when closed: an error leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+
+FORMATS = {".mp4": "H.264 via imageio-ffmpeg", ".webm": "VP8 via OpenCV", ".avi": "MJPG via OpenCV"}
+
+
+class VideoWriter:
+    """Write RGB ``uint8`` frames of one fixed size to a video file; use as a context manager."""
+
+    def __init__(self, path: str | os.PathLike, fps: float = 30.0, size: tuple[int, int] | None = None) -> None:
+        self.path = Path(path)
+        self.suffix = self.path.suffix.lower()
+        if self.suffix not in FORMATS:
+            raise ValueError(
+                f"path={str(path)!r}: extension {self.path.suffix or '(none)'!r} is not allowed: expected one of "
+                + ", ".join(f"{k} ({v})" for k, v in FORMATS.items())
+            )
+        if not (isinstance(fps, (int, float)) and 0 < fps <= 240):
+            raise ValueError(f"fps={fps!r} is not allowed: expected a number in (0, 240]")
+        if size is not None:
+            _check_size(size)
+        parent = self.path.parent if str(self.path.parent) else Path(".")
+        if not parent.is_dir():
+            raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} is not writable")
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{self.path.stem}.", suffix=self.suffix)
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self.fps = float(fps)
+        self.size = size  # (width, height), fixed by the first frame when None
+        self.frames = 0
+        self._sink = None
+
+    def _open(self, width: int, height: int) -> None:
+        if self.suffix == ".mp4":
+            import imageio_ffmpeg
+
+            self._sink = imageio_ffmpeg.write_frames(
+                str(self._tmp), (width, height), fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
+                pix_fmt_out="yuv420p", quality=None, bitrate=None,
+                output_params=["-preset", "veryfast", "-crf", "20"], macro_block_size=2,
+                ffmpeg_log_level="error",
+            )
+            self._sink.send(None)
+        else:
+            import cv2
+
+            fourcc = cv2.VideoWriter_fourcc(*("VP80" if self.suffix == ".webm" else "MJPG"))
+            self._sink = cv2.VideoWriter(str(self._tmp), fourcc, self.fps, (width, height))
+            if not self._sink.isOpened():
+                raise RuntimeError(f"OpenCV could not open a {self.suffix} writer for {self.path}")
+
+    def write(self, frame: np.ndarray) -> None:
+        """Append one ``(height, width, 3)`` RGB ``uint8`` frame."""
+        if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+            raise ValueError(
+                f"frame must be an (height, width, 3) uint8 RGB array, got "
+                f"{getattr(frame, 'shape', None)} {getattr(frame, 'dtype', type(frame).__name__)}"
+            )
+        height, width = frame.shape[:2]
+        if self.size is None:
+            _check_size((width, height))
+            self.size = (width, height)
+        if (width, height) != tuple(self.size):
+            raise ValueError(f"frame is {width}x{height}, expected {self.size[0]}x{self.size[1]} like the others")
+        if self._sink is None:
+            self._open(width, height)
+        if self.suffix == ".mp4":
+            self._sink.send(np.ascontiguousarray(frame))
+        else:
+            self._sink.write(np.ascontiguousarray(frame[..., ::-1]))
+        self.frames += 1
+
+    def close(self) -> Path:
+        """Finish the file and move it into place; returns its path."""
+        if self._sink is None:
+            self._tmp.unlink(missing_ok=True)
+            raise ValueError(f"no frames were written: {self.path} was not created")
+        if self.suffix == ".mp4":
+            self._sink.close()
+        else:
+            self._sink.release()
+        self._sink = None
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop writing and remove the partial file."""
+        if self._sink is not None:
+            try:
+                self._sink.close() if self.suffix == ".mp4" else self._sink.release()
+            except Exception:  # noqa: BLE001 - the encoder may already be broken; the file goes anyway
+                pass
+            self._sink = None
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, error: BaseException | None, trace: TracebackType | None
+    ) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _check_size(size: tuple[int, int]) -> None:
+    width, height = size
+    if width < 16 or height < 16 or width % 2 or height % 2:
+        raise ValueError(f"frame size {width}x{height} is not allowed: expected even width and height >= 16")
+
+
+def tile(frames: list[np.ndarray], rows: int, cols: int) -> np.ndarray:
+    """Put up to rows x cols frames of one size side by side (blank where there are fewer)."""
+    height, width = frames[0].shape[:2]
+    out = np.zeros((rows * height, cols * width, 3), dtype=np.uint8)
+    for index, frame in enumerate(frames[: rows * cols]):
+        r, c = divmod(index, cols)
+        out[r * height : (r + 1) * height, c * width : (c + 1) * width] = frame
+    return out
