@@ -3,7 +3,7 @@
 Imports numpy and the standard library only; works on any vector observation in [0, 1].
 """
 
-from falcon_core.bp_q import BPQLearner, BPParameters
+from falcon_core.bp_q import BPParameters, BPQLearner
 from falcon_core.errors import ParameterError
 from falcon_core.exploration import EpsilonSchedule
 from falcon_core.fusion_art import Channel, FusionART

@@ -25,9 +25,7 @@ def resolve_indices(spec: object, length: int, name: str) -> np.ndarray:
     try:
         indices = np.asarray(sorted(set(int(i) for i in spec)), dtype=np.intp)  # type: ignore[union-attr]
     except (TypeError, ValueError):
-        raise ParameterError(
-            f"{name}={spec!r} is not allowed: expected 'all', 'none' or a list of indices"
-        ) from None
+        raise ParameterError(f"{name}={spec!r} is not allowed: expected 'all', 'none' or a list of indices") from None
     if indices.size and (indices[0] < 0 or indices[-1] >= length):
         raise ParameterError(
             f"{name}={list(spec)!r} is not allowed: indices must lie in [0, {length - 1}]"  # type: ignore[call-overload]

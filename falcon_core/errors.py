@@ -67,9 +67,7 @@ def check_unit_vector(name: str, value: object, length: int) -> np.ndarray:
     except (TypeError, ValueError):
         raise fail(name, value, f"a sequence of {length} numbers in [0, 1]") from None
     if array.shape != (length,):
-        raise ParameterError(
-            f"{name} has shape {array.shape}, expected ({length},): {length} numbers in [0, 1]"
-        )
+        raise ParameterError(f"{name} has shape {array.shape}, expected ({length},): {length} numbers in [0, 1]")
     if not np.all(np.isfinite(array)):
         raise ParameterError(f"{name} contains NaN or infinity: {array.tolist()}; expected numbers in [0, 1]")
     if array.min() < 0.0 or array.max() > 1.0:

@@ -59,7 +59,8 @@ def load_archive(path: str | os.PathLike, expected_class: str) -> tuple[dict, di
     version = header.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise AgentFileError(
-            f"{path}: format version {version!r} is newer than this package reads ({FORMAT_VERSION}); upgrade the package"
+            f"{path}: format version {version!r} is newer than this package reads ({FORMAT_VERSION}); "
+            "upgrade the package"
         )
     if header.get("class") != expected_class:
         raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a {expected_class!r}")

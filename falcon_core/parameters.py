@@ -70,8 +70,13 @@ class FalconParameters:
         check_choice("terminal_value", self.terminal_value, ("reward", "zero"))
         check_choice("terminal_rule", self.terminal_rule, ("bootstrap", "direct"))
         check_choice("q_readout", self.q_readout, ("lower", "centre"))
-        for name in ("bounded", "selection_reward_vigilance", "perfect_mismatch", "learn_reward_choice",
-                     "lookup_vigilance"):
+        for name in (
+            "bounded",
+            "selection_reward_vigilance",
+            "perfect_mismatch",
+            "learn_reward_choice",
+            "lookup_vigilance",
+        ):
             check_choice(name, getattr(self, name), (True, False))
         if self.verify_margin is not None:
             set_(self, "verify_margin", check_range("verify_margin", self.verify_margin, 0.0, 1.0))
@@ -93,9 +98,7 @@ class FalconParameters:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(overrides) - known)
         if unknown:
-            raise ParameterError(
-                f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}"
-            )
+            raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
         return cls(**{**preset, **overrides})
 
     def to_dict(self) -> dict:

@@ -81,6 +81,13 @@ class TDFalcon:
         self.rng = np.random.default_rng(seed)
         self.exploration = EpsilonSchedule(p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         action_width = self.action_dim if self.continuous else self.n_actions
+        if not isinstance(p.complement_state, str) and p.complement_state is not None:
+            if any(not 0 <= i < self.state_dim for i in p.complement_state):
+                raise ParameterError(
+                    f"complement_state={list(p.complement_state)!r} (preset {self.preset!r}) is not allowed for "
+                    f"state_dim={self.state_dim}: indices must lie in [0, {self.state_dim - 1}]; pass "
+                    "complement_state='all', 'none' or your own indices"
+                )
         self.art = FusionART(
             [
                 Channel(self.state_dim, p.alpha[0], p.beta[0], p.gamma[0], p.rho[0], p.complement_state),

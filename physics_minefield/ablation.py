@@ -21,8 +21,12 @@ VARIANTS = {
     "+window": {"preset": "paper", "q_window": (-0.10, 0.20)},
     "+complement +verify d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
     "+complement +verify +containment, rho3 0.75": {
-        "preset": "paper", "complement_state": "all", "verify_margin": 0.25, "containment": 0.95,
-        "rho": (0.25, 0.2, 0.75)},
+        "preset": "paper",
+        "complement_state": "all",
+        "verify_margin": 0.25,
+        "containment": 0.95,
+        "rho": (0.25, 0.2, 0.75),
+    },
     "robust": {"preset": "robust"},
 }
 
@@ -44,8 +48,14 @@ def ablation(
         for label, params in variants.items()
     }
     summaries = run_many(experiments, workers, dask, force, progress)
-    plot_curves({k: s["blocks"] for k, s in summaries.items()}, "success", root / "ablation_success.png",
-                "success rate (%)", "Direct code access: ablation", percent=True)
+    plot_curves(
+        {k: s["blocks"] for k, s in summaries.items()},
+        "success",
+        root / "ablation_success.png",
+        "success rate (%)",
+        "Direct code access: ablation",
+        percent=True,
+    )
     text = ablation_markdown(summaries, variants, base)
     atomic_write_text(root / "ablation.md", text)
     if progress:
@@ -58,7 +68,8 @@ def ablation_markdown(summaries: dict[str, dict], variants: dict[str, dict], bas
     late = next(iter(summaries.values()))["late_trials"]
     first = base.trials - late + 1
     lines = [
-        f"# DA ablation: {base.runs} runs x {base.trials} trials, seed {base.seed}; late = trials {first}-{base.trials}",
+        f"# DA ablation: {base.runs} runs x {base.trials} trials, seed {base.seed}; "
+        f"late = trials {first}-{base.trials}",
         "",
         "| variant | mean late success % | worst run % | runs >= 90% | nodes | normalized steps | agent us/cycle |",
         "|---|---|---|---|---|---|---|",

@@ -12,10 +12,28 @@ from falcon_core import AgentFileError, ParameterError
 from physics_minefield.config import AGENTS, ENVS, ExperimentConfig, load_toml
 
 #: command-line option -> (section, key) in the configuration
-_ENV_OPTIONS = {"env": "kind", "size": "size", "mines": "n_mines", "max_steps": "max_steps",
-                "reward": "reward_scheme", "sonar": "sonar_mode", "noise": "noise"}
-_PARAM_OPTIONS = ("preset", "alpha", "beta", "gamma", "rho", "learning_rate", "discount", "initial_q",
-                  "epsilon_start", "epsilon_decay", "epsilon_floor")
+_ENV_OPTIONS = {
+    "env": "kind",
+    "size": "size",
+    "mines": "n_mines",
+    "max_steps": "max_steps",
+    "reward": "reward_scheme",
+    "sonar": "sonar_mode",
+    "noise": "noise",
+}
+_PARAM_OPTIONS = (
+    "preset",
+    "alpha",
+    "beta",
+    "gamma",
+    "rho",
+    "learning_rate",
+    "discount",
+    "initial_q",
+    "epsilon_start",
+    "epsilon_decay",
+    "epsilon_floor",
+)
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -63,8 +81,14 @@ def _experiment_options(parser: argparse.ArgumentParser, agent: bool = True) -> 
     for name in ("learning_rate", "discount", "initial_q", "epsilon_start", "epsilon_decay", "epsilon_floor"):
         params.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, default=None)
     params.add_argument("--perfect-mismatch", action="store_true", default=None, help="reference-code switch")
-    params.add_argument("--param", type=_param, action="append", default=[], metavar="KEY=VALUE",
-                        help="any other agent parameter, e.g. verify_margin=0.25 (repeatable)")
+    params.add_argument(
+        "--param",
+        type=_param,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any other agent parameter, e.g. verify_margin=0.25 (repeatable)",
+    )
 
 
 def _run_options(parser: argparse.ArgumentParser) -> None:
@@ -108,10 +132,12 @@ def _cmd_train(args: argparse.Namespace) -> None:
     config = build_config(args)
     summary = run_experiment(config, args.out, args.workers, args.dask, args.force, not args.quiet)
     late = summary["late"]
-    print(f"{config.agent}: late success {late['success']['mean'] * 100:.1f}% "
-          f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
-          f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.0f} us/cycle (agent); "
-          f"results in {args.out}")
+    print(
+        f"{config.agent}: late success {late['success']['mean'] * 100:.1f}% "
+        f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
+        f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.0f} us/cycle (agent); "
+        f"results in {args.out}"
+    )
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> None:
@@ -142,8 +168,19 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         if a not in AGENTS:
             raise ParameterError(f"--agents {a!r} is not allowed: expected some of {', '.join(AGENTS)}")
     config = build_config(args, {"runs": 5, "trials": 3000})
-    rows = noise_sweep(args.out, config, agents, args.noise_model, levels, args.protocol, args.test_episodes,
-                       args.workers, args.dask, args.force, not args.quiet)
+    rows = noise_sweep(
+        args.out,
+        config,
+        agents,
+        args.noise_model,
+        levels,
+        args.protocol,
+        args.test_episodes,
+        args.workers,
+        args.dask,
+        args.force,
+        not args.quiet,
+    )
     print(f"{len(rows)} rows in {Path(args.out) / 'sweep.csv'}; plots sweep_success.png, sweep_nodes.png")
 
 
@@ -172,14 +209,17 @@ def _cmd_video(args: argparse.Namespace) -> None:
     from render.video import VideoWriter
 
     VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
-    config = build_config(argparse.Namespace(**{**vars(args), "agent": None}),
-                          {"agent": args.agent if args.agent in AGENTS else "da", "trials": args.train_trials})
+    config = build_config(
+        argparse.Namespace(**{**vars(args), "agent": None}),
+        {"agent": args.agent if args.agent in AGENTS else "da", "trials": args.train_trials},
+    )
     env = make_env(config)
     if args.agent in AGENTS:
         from tqdm import tqdm
 
-        with tqdm(total=config.trials, desc=f"training {args.agent}", unit="trial", disable=args.quiet,
-                  file=sys.stderr) as bar:
+        with tqdm(
+            total=config.trials, desc=f"training {args.agent}", unit="trial", disable=args.quiet, file=sys.stderr
+        ) as bar:
             _, agent = run_trials(config, 0, progress=bar.update)
     else:
         agent = load_agent(args.agent)
@@ -261,8 +301,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in ("trials", "runs", "workers", "episodes", "train_trials", "test_episodes"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
-            print(f"minefield: error: --{name.replace('_', '-')} {value} is not allowed: expected an integer >= 1",
-                  file=sys.stderr)
+            print(
+                f"minefield: error: --{name.replace('_', '-')} {value} is not allowed: expected an integer >= 1",
+                file=sys.stderr,
+            )
             return 2
     try:
         args.func(args)

@@ -82,7 +82,9 @@ class ExperimentConfig:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ParameterError(f"unknown configuration key {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
+            raise ParameterError(
+                f"unknown configuration key {unknown[0]!r}: expected one of {', '.join(sorted(known))}"
+            )
         values = dict(data)
         env = values.pop("env", {})
         if not isinstance(env, Mapping):
@@ -90,9 +92,7 @@ class ExperimentConfig:
         env_known = {f.name for f in dataclasses.fields(EnvConfig)}
         env_unknown = sorted(set(env) - env_known)
         if env_unknown:
-            raise ParameterError(
-                f"unknown env key {env_unknown[0]!r}: expected one of {', '.join(sorted(env_known))}"
-            )
+            raise ParameterError(f"unknown env key {env_unknown[0]!r}: expected one of {', '.join(sorted(env_known))}")
         params = values.pop("params", {})
         if not isinstance(params, Mapping):
             raise ParameterError(f"params={params!r} is not allowed: expected a table of agent parameters")
@@ -110,7 +110,9 @@ def check_agent_params(agent: str, params: Mapping[str, Any]) -> None:
         known = {f.name for f in dataclasses.fields(BPParameters)}
         unknown = sorted(set(values) - known)
         if unknown:
-            raise ParameterError(f"unknown parameter {unknown[0]!r} for agent 'bp': expected one of {', '.join(sorted(known))}")
+            raise ParameterError(
+                f"unknown parameter {unknown[0]!r} for agent 'bp': expected one of {', '.join(sorted(known))}"
+            )
         BPParameters(**values)
         return
     preset = values.pop("preset", None)

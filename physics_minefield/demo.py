@@ -35,9 +35,14 @@ def demo(
     atomic_write_csv(folder / "trials.csv", TRIAL_COLUMNS, records)
     agent.save(folder / "agent.npz")
     table = blocks(records, config.block)
-    plot_curves({"DA (robust)": across_runs([table])}, "success",
-                folder / "learning_curve.png", "success rate (%)", "TD-FALCON with direct code access",
-                percent=True)
+    plot_curves(
+        {"DA (robust)": across_runs([table])},
+        "success",
+        folder / "learning_curve.png",
+        "success rate (%)",
+        "TD-FALCON with direct code access",
+        percent=True,
+    )
     lines = ["trials       success  mine  timeout  norm.steps  nodes  us/cycle"]
     for b in table:
         lines.append(
@@ -47,9 +52,17 @@ def demo(
     text = "\n".join(lines)
     if video:
         env = make_env(config)
-        info = record_video(agent, env, folder / "episodes.mp4", episodes=episodes, seed=seed,
-                            settings=VideoSettings(), progress=progress)
+        info = record_video(
+            agent,
+            env,
+            folder / "episodes.mp4",
+            episodes=episodes,
+            seed=seed,
+            settings=VideoSettings(),
+            progress=progress,
+        )
         text += f"\n\ngreedy episodes in {info['path']}: {', '.join(info['outcomes'])}"
     text += f"\nwrote {folder}/: learning_curve.png, trials.csv, agent.npz, config.json" + (
-        ", episodes.mp4" if video else "")
+        ", episodes.mp4" if video else ""
+    )
     return text

@@ -12,8 +12,8 @@ from falcon_core.errors import ParameterError, check_choice, check_int
 from physics_minefield.layout import (
     HEADING_STEPS,
     Layout,
-    check_field,
     chebyshev,
+    check_field,
     draw_layout,
     layout_from_options,
 )
@@ -230,9 +230,7 @@ class MinefieldEnv(gym.Env):
     def scene(self, hud: str = "") -> Scene:
         """A plain description of the current state for ``render`` (no pymunk objects)."""
         position = self.world.position
-        rays = tuple(
-            Ray(position, (float(e[0]), float(e[1])), float(r)) for e, r in zip(self._sonar_ends, self._sonar)
-        )
+        rays = tuple(Ray(position, (float(e[0]), float(e[1])), float(r)) for e, r in zip(self._sonar_ends, self._sonar))
         return Scene(
             size=self.size,
             mines=tuple((float(x), float(y)) for x, y in self.layout.mines),

@@ -33,8 +33,21 @@ from physics_minefield.storage import (
 )
 
 TRIAL_COLUMNS = ("run", "trial", "outcome", "steps", "shortest_distance", "nodes", "epsilon", "us_cycle", "us_agent")
-BLOCK_COLUMNS = ("run", "block", "first_trial", "last_trial", "trials", "success", "mine", "timeout", "wall",
-                 "normalized_steps", "nodes", "us_cycle", "us_agent")
+BLOCK_COLUMNS = (
+    "run",
+    "block",
+    "first_trial",
+    "last_trial",
+    "trials",
+    "success",
+    "mine",
+    "timeout",
+    "wall",
+    "normalized_steps",
+    "nodes",
+    "us_cycle",
+    "us_agent",
+)
 
 
 class ConfigMismatchError(ParameterError):
@@ -53,12 +66,19 @@ def make_env(config: ExperimentConfig):  # noqa: ANN201 - a gymnasium.Env
     if e.kind == "continuous":
         from physics_minefield.continuous import MinefieldContinuousEnv
 
-        return MinefieldContinuousEnv(size=e.size, n_mines=e.n_mines, max_steps=e.max_steps,
-                                      reward_scheme=e.reward_scheme, noise=e.noise)
+        return MinefieldContinuousEnv(
+            size=e.size, n_mines=e.n_mines, max_steps=e.max_steps, reward_scheme=e.reward_scheme, noise=e.noise
+        )
     from physics_minefield.env import MinefieldEnv
 
-    return MinefieldEnv(size=e.size, n_mines=e.n_mines, max_steps=e.max_steps, reward_scheme=e.reward_scheme,
-                        sonar_mode=e.sonar_mode, noise=e.noise)
+    return MinefieldEnv(
+        size=e.size,
+        n_mines=e.n_mines,
+        max_steps=e.max_steps,
+        reward_scheme=e.reward_scheme,
+        sonar_mode=e.sonar_mode,
+        noise=e.noise,
+    )
 
 
 def make_agent(config: ExperimentConfig, seed: int, env) -> TDFalcon | BPQLearner:  # noqa: ANN001
@@ -192,7 +212,9 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
 
 def finished_runs(folder: Path, runs: int) -> list[int]:
     """The runs whose files are already complete in ``folder``."""
-    return [r for r in range(runs) if (folder / "runs" / f"run{r}.csv").exists() and (folder / f"agent-run{r}.npz").exists()]
+    return [
+        r for r in range(runs) if (folder / "runs" / f"run{r}.csv").exists() and (folder / f"agent-run{r}.npz").exists()
+    ]
 
 
 def _results(tasks: list[tuple[str, dict, int]], workers: int, dask: str | None) -> Iterator[tuple[str, RunResult]]:
@@ -277,15 +299,16 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
         BLOCK_COLUMNS,
         ({"run": r, **b} for r, bs in enumerate(per_run_blocks) for b in bs),
     )
-    late = [summarize(trials[-min(len(trials), 1000):]) for trials in per_run]
+    late = [summarize(trials[-min(len(trials), 1000) :]) for trials in per_run]
     summary = {
         "config": config.to_dict(),
         "versions": versions(),
         "blocks": across_runs(per_run_blocks),
         "late_trials": min(config.trials, 1000),
         "late_success_per_run": [round(s["success"], 4) for s in late],
-        "late": {k: interval([s[k] for s in late]) for k in ("success", "normalized_steps", "nodes", "us_cycle",
-                                                             "us_agent")},
+        "late": {
+            k: interval([s[k] for s in late]) for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent")
+        },
         "runs_at_90": sum(s["success"] >= 0.9 for s in late),
         "overall_success": interval([summarize(trials)["success"] for trials in per_run]),
     }

@@ -90,7 +90,9 @@ def layout_from_options(spec: Mapping, size: int) -> Layout:
         try:
             x, y = (int(v) for v in value)  # type: ignore[union-attr]
         except (TypeError, ValueError):
-            raise ParameterError(f"layout {name}={value!r} is not allowed: expected an (x, y) pair of integers") from None
+            raise ParameterError(
+                f"layout {name}={value!r} is not allowed: expected an (x, y) pair of integers"
+            ) from None
         if not (0 <= x < size and 0 <= y < size):
             raise ParameterError(f"layout {name}={value!r} is off the field: x and y must lie in [0, {size - 1}]")
         return (x, y)

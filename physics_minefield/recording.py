@@ -101,8 +101,10 @@ def record_video(
                         bar.update(1)
         else:
             groups = [played[i : i + rows * cols] for i in range(0, len(played), rows * cols)]
-            total = sum(max(m * settings.frames_per_move + settings.end_frames for m in
-                            [len(s) - 1 for s, _ in group]) for group in groups)
+            total = sum(
+                max(m * settings.frames_per_move + settings.end_frames for m in [len(s) - 1 for s, _ in group])
+                for group in groups
+            )
             with tqdm(total=total, desc="writing", unit="frame", disable=not progress) as bar:
                 for group in groups:
                     streams = [episode_frames(scenes, settings) for scenes, _ in group]

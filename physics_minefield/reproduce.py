@@ -45,10 +45,16 @@ def reproduce(
     }
     summaries = run_many(experiments, workers, dask, force, progress)
     curves = {label: s["blocks"] for label, s in summaries.items()}
-    plot_curves(curves, "success", root / "figure3_success.png", "success rate (%)",
-                "Figure 3: success rate", percent=True)
-    plot_curves(curves, "normalized_steps", root / "figure4_steps.png", "normalized steps",
-                "Figure 4: normalized steps (1 = shortest path)")
+    plot_curves(
+        curves, "success", root / "figure3_success.png", "success rate (%)", "Figure 3: success rate", percent=True
+    )
+    plot_curves(
+        curves,
+        "normalized_steps",
+        root / "figure4_steps.png",
+        "normalized steps",
+        "Figure 4: normalized steps (1 = shortest path)",
+    )
     plot_curves(curves, "nodes", root / "figure5_nodes.png", "nodes", "Figure 5: network size")
     text = summary_markdown(summaries, base)
     atomic_write_text(root / "summary.md", text)
@@ -84,7 +90,8 @@ def summary_markdown(summaries: dict[str, dict], base: ExperimentConfig) -> str:
         "",
         f"Last {late} trials of each run:",
         "",
-        "| agent | success % | worst run % | runs >= 90% | normalized steps | nodes | agent us/cycle | env+agent us/cycle |",
+        "| agent | success % | worst run % | runs >= 90% | normalized steps | nodes | agent us/cycle "
+        "| env+agent us/cycle |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for label in labels:

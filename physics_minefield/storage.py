@@ -13,8 +13,15 @@ from collections.abc import Iterable, Sequence
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("td-falcon-minefield", "numpy", "pymunk", "gymnasium", "opencv-python-headless", "imageio-ffmpeg",
-            "matplotlib")
+PACKAGES = (
+    "td-falcon-minefield",
+    "numpy",
+    "pymunk",
+    "gymnasium",
+    "opencv-python-headless",
+    "imageio-ffmpeg",
+    "matplotlib",
+)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:

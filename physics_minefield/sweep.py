@@ -72,17 +72,21 @@ def noise_sweep(
     rows: list[dict] = []
     if protocol == "train-noisy":
         experiments = {
-            (a, level): (base.replace(agent=a, params={}, env=_with_noise(base, _noise(model, level))),
-                         root / f"{a}-{level:g}")
-            for a in agents for level in levels
+            (a, level): (
+                base.replace(agent=a, params={}, env=_with_noise(base, _noise(model, level))),
+                root / f"{a}-{level:g}",
+            )
+            for a in agents
+            for level in levels
         }
         labelled = {f"{a} {level:g}": value for (a, level), value in experiments.items()}
         summaries = run_many(labelled, workers, dask, force, progress)
-        for (a, level) in experiments:
+        for a, level in experiments:
             s = summaries[f"{a} {level:g}"]
             for run, success in enumerate(s["late_success_per_run"]):
-                rows.append({"agent": a, "level": level, "run": run, "success": success, "mine": "", "timeout": "",
-                             "nodes": ""})
+                rows.append(
+                    {"agent": a, "level": level, "run": run, "success": success, "mine": "", "timeout": "", "nodes": ""}
+                )
         _fill_from_blocks(rows, root)
     else:
         trained = {a: (base.replace(agent=a, params={}), root / f"{a}-clean") for a in agents}
@@ -117,19 +121,28 @@ def _fill_from_blocks(rows: list[dict], root: Path) -> None:
     """Add late mine and time-out rates and final nodes to train-noisy rows from each run's trials."""
     for row in rows:
         trials = read_csv(root / f"{row['agent']}-{row['level']:g}" / "runs" / f"run{row['run']}.csv")
-        late = trials[-min(len(trials), 1000):]
+        late = trials[-min(len(trials), 1000) :]
         row["mine"] = sum(t["outcome"] == "mine" for t in late) / len(late)
         row["timeout"] = sum(t["outcome"] == "timeout" for t in late) / len(late)
         row["nodes"] = int(late[-1]["nodes"])
 
 
-def _plot(rows: list[dict], agents: tuple[str, ...], levels: tuple[float, ...], model: str, root: Path,
-          protocol: str) -> None:
+def _plot(
+    rows: list[dict], agents: tuple[str, ...], levels: tuple[float, ...], model: str, root: Path, protocol: str
+) -> None:
     for metric, name, percent in (("success", "sweep_success.png", True), ("nodes", "sweep_nodes.png", False)):
         series = {}
         for a in agents:
-            stats = [interval([float(r[metric]) for r in rows if r["agent"] == a and float(r["level"]) == level])
-                     for level in levels]
+            stats = [
+                interval([float(r[metric]) for r in rows if r["agent"] == a and float(r["level"]) == level])
+                for level in levels
+            ]
             series[a.upper()] = (list(levels), [s["mean"] for s in stats], [s["ci95"] for s in stats])
-        plot_bands(series, root / name, f"{model} level", "success rate (%)" if percent else "nodes",
-                   f"{protocol}: {metric} against {model}", percent)
+        plot_bands(
+            series,
+            root / name,
+            f"{model} level",
+            "success rate (%)" if percent else "nodes",
+            f"{protocol}: {metric} against {model}",
+            percent,
+        )

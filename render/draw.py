@@ -56,9 +56,7 @@ def ray_colour(reading: float) -> tuple[int, int, int]:
 
 
 @lru_cache(maxsize=16)
-def _static_layer(
-    cells: int, mines: tuple, mine_radius: float, target: tuple, size: int
-) -> np.ndarray:
+def _static_layer(cells: int, mines: tuple, mine_radius: float, target: tuple, size: int) -> np.ndarray:
     g = Geometry(cells, size)
     frame = np.empty((size, size, 3), dtype=np.uint8)
     frame[:] = BACKGROUND
@@ -77,8 +75,9 @@ def _static_layer(
         cv2.circle(frame, g.point(m), g.length(mine_radius), MINE, -1, cv2.LINE_AA, _SHIFT)
     half = 0.38
     tx, ty = target
-    cv2.rectangle(frame, g.point((tx - half, ty - half)), g.point((tx + half, ty + half)), TARGET, -1,
-                  cv2.LINE_AA, _SHIFT)
+    cv2.rectangle(
+        frame, g.point((tx - half, ty - half)), g.point((tx + half, ty + half)), TARGET, -1, cv2.LINE_AA, _SHIFT
+    )
     frame.flags.writeable = False
     return frame
 

@@ -30,8 +30,11 @@ def plot_curves(
     and ``ci95`` (the output of ``physics_minefield.stats.across_runs``).
     """
     series = {
-        label: ([b["last_trial"] for b in blocks], [b[metric]["mean"] for b in blocks],
-                [b[metric]["ci95"] for b in blocks])
+        label: (
+            [b["last_trial"] for b in blocks],
+            [b[metric]["mean"] for b in blocks],
+            [b[metric]["ci95"] for b in blocks],
+        )
         for label, blocks in curves.items()
     }
     plot_bands(series, path, xlabel, ylabel, title, percent)
@@ -52,8 +55,9 @@ def plot_bands(
         m = [v * scale for v in means]
         h = [v * scale for v in half]
         axes.plot(x, m, marker="o", markersize=3, color=colour, label=label)
-        axes.fill_between(x, [a - b for a, b in zip(m, h)], [a + b for a, b in zip(m, h)], color=colour,
-                          alpha=0.18, linewidth=0)
+        axes.fill_between(
+            x, [a - b for a, b in zip(m, h)], [a + b for a, b in zip(m, h)], color=colour, alpha=0.18, linewidth=0
+        )
     axes.set_xlabel(xlabel)
     axes.set_ylabel(ylabel)
     if percent:

@@ -49,9 +49,16 @@ class VideoWriter:
             import imageio_ffmpeg
 
             self._sink = imageio_ffmpeg.write_frames(
-                str(self._tmp), (width, height), fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
-                pix_fmt_out="yuv420p", quality=None, bitrate=None,
-                output_params=["-preset", "veryfast", "-crf", "20"], macro_block_size=2,
+                str(self._tmp),
+                (width, height),
+                fps=self.fps,
+                codec="libx264",
+                pix_fmt_in="rgb24",
+                pix_fmt_out="yuv420p",
+                quality=None,
+                bitrate=None,
+                output_params=["-preset", "veryfast", "-crf", "20"],
+                macro_block_size=2,
                 ffmpeg_log_level="error",
             )
             self._sink.send(None)

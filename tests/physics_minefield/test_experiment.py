@@ -1,0 +1,128 @@
+"""Experiments: learning in the trial loop, block arithmetic, files, resume and executors."""
+
+import json
+
+import pytest
+
+from falcon_core import ParameterError
+from physics_minefield.config import EnvConfig, ExperimentConfig
+from physics_minefield.experiment import (
+    BLOCK_COLUMNS,
+    TRIAL_COLUMNS,
+    ConfigMismatchError,
+    run_experiment,
+    run_trials,
+)
+from physics_minefield.stats import blocks, interval, normalized_steps, summarize
+from physics_minefield.storage import read_csv
+
+
+def test_short_da_run_improves_clearly():
+    """Fixed seed, 500 trials: the last 100 trials succeed far more often than the first 100."""
+    records, agent = run_trials(ExperimentConfig(agent="da", trials=500, seed=0), 0)
+    first, last = summarize(records[:100])["success"], summarize(records[-100:])["success"]
+    assert last >= first + 0.2
+    assert agent.n_nodes > 5
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_robust_preset_beats_the_paper_preset(seed):
+    """Trials 501-1000 on fixed seeds: the robust preset succeeds clearly more often than the paper one."""
+    rates = {}
+    for preset in ("paper", "robust"):
+        records, _ = run_trials(ExperimentConfig(agent="da", trials=1000, seed=seed, params={"preset": preset}), 0)
+        rates[preset] = summarize(records[500:])["success"]
+    assert rates["robust"] >= rates["paper"] + 0.08
+
+
+def trial(outcome, steps, shortest, nodes=3, us=10.0):
+    return {
+        "outcome": outcome,
+        "steps": steps,
+        "shortest_distance": shortest,
+        "nodes": nodes,
+        "us_cycle": us,
+        "us_agent": us / 2,
+    }
+
+
+def test_block_arithmetic_on_a_hand_made_table():
+    table = [trial("success", 6, 3), trial("mine", 2, 5), trial("success", 4, 4), trial("timeout", 30, 7, nodes=9)]
+    # normalized steps is a ratio of sums over successes: (6 + 4) / (3 + 4), not the mean of 2 and 1
+    assert normalized_steps(table) == pytest.approx(10 / 7)
+    s = summarize(table)
+    assert (s["success"], s["mine"], s["timeout"], s["nodes"]) == (0.5, 0.25, 0.25, 9)
+    assert s["us_cycle"] == pytest.approx(10.0)
+    parts = blocks(table, 3)
+    assert [(b["first_trial"], b["last_trial"]) for b in parts] == [(1, 3), (4, 4)]
+    assert parts[0]["success"] == pytest.approx(2 / 3)
+    stats = interval([0.8, 0.9, 1.0])
+    assert stats["mean"] == pytest.approx(0.9) and stats["ci95"] == pytest.approx(4.303 * 0.1 / 3**0.5)
+
+
+SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))
+
+
+def test_files_have_the_documented_columns(tmp_path):
+    summary = run_experiment(SMALL, tmp_path, progress=False)
+    trials = read_csv(tmp_path / "trials.csv")
+    assert tuple(trials[0]) == TRIAL_COLUMNS and len(trials) == 60
+    assert tuple(read_csv(tmp_path / "blocks.csv")[0]) == BLOCK_COLUMNS
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["config"] == SMALL.to_dict() and config["versions"]["numpy"]
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk["late_success_per_run"] == summary["late_success_per_run"]
+    assert (tmp_path / "agent-run0.npz").exists() and (tmp_path / "agent-run1.npz").exists()
+
+
+def test_resume_skips_finished_runs(tmp_path, capsys):
+    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    first = (tmp_path / "runs" / "run0.csv").read_bytes()
+    stamp = (tmp_path / "runs" / "run0.csv").stat().st_mtime_ns
+    run_experiment(SMALL, tmp_path, progress=True)
+    assert "runs [0] finished before, skipped" in capsys.readouterr().err
+    assert (tmp_path / "runs" / "run0.csv").stat().st_mtime_ns == stamp
+    assert (tmp_path / "runs" / "run0.csv").read_bytes() == first
+    assert len(read_csv(tmp_path / "trials.csv")) == 60
+
+
+def test_another_configuration_is_refused_unless_forced(tmp_path):
+    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    with pytest.raises(ConfigMismatchError, match="different configuration"):
+        run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, force=True, progress=False)
+    assert len(read_csv(tmp_path / "trials.csv")) == 20
+
+
+def test_process_pool_and_dask_equal_serial(tmp_path):
+    serial = run_experiment(SMALL, tmp_path / "serial", progress=False)
+    pool = run_experiment(SMALL, tmp_path / "pool", workers=2, progress=False)
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        dask = run_experiment(SMALL, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
+
+    def outcomes(folder):
+        return [(t["run"], t["trial"], t["outcome"], t["steps"], t["nodes"]) for t in read_csv(folder / "trials.csv")]
+
+    assert outcomes(tmp_path / "serial") == outcomes(tmp_path / "pool") == outcomes(tmp_path / "dask")
+    assert serial["late_success_per_run"] == pool["late_success_per_run"] == dask["late_success_per_run"]
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"agent": "dqn"}, "agent"),
+        ({"trials": 0}, "trials"),
+        ({"triasl": 5}, "unknown configuration key"),
+        ({"env": {"mine": 3}}, "unknown env key"),
+        ({"params": {"rhoo": 1}}, "unknown parameter"),
+        ({"agent": "bp", "params": {"preset": "paper"}}, "unknown parameter"),
+        ({"env": {"size": 2}}, "size"),
+    ],
+    ids=["agent", "trials", "typo", "env-typo", "param-typo", "bp-preset", "size"],
+)
+def test_bad_configurations_name_the_problem(data, message):
+    with pytest.raises(ParameterError, match=message):
+        ExperimentConfig.from_dict(data)

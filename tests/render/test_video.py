@@ -1,0 +1,114 @@
+"""Videos: frame counts, codec, content, the vehicle's drawn position, and clean failures."""
+
+import re
+import subprocess
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from falcon_core import TDFalcon
+from physics_minefield import MinefieldEnv
+from physics_minefield.recording import VideoSettings, play_episode, record_video
+from render.draw import VEHICLE, Geometry, draw_scene
+from render.still import save_png
+from render.video import VideoWriter
+
+SETTINGS = VideoSettings(fps=10, size=128, move_seconds=0.3, end_seconds=0.5)  # 3 frames a move, 5 end frames
+
+
+def decode(path):
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in reader]
+    return meta, frames
+
+
+def codec(path) -> str:
+    probe = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)], capture_output=True, text=True
+    )
+    return re.search(r"Video: (\w+)", probe.stderr).group(1)
+
+
+@pytest.fixture(scope="module")
+def agent():
+    return TDFalcon(13, n_actions=5, seed=0)
+
+
+def test_mp4_has_the_expected_frames_codec_and_content(tmp_path, agent):
+    out = tmp_path / "episodes.mp4"
+    info = record_video(agent, MinefieldEnv(), out, episodes=2, seed=4, settings=SETTINGS, progress=False)
+    expected = sum(m * SETTINGS.frames_per_move for m in info["moves"]) + 2 * SETTINGS.end_frames
+    meta, frames = decode(out)
+    assert info["frames"] == expected == len(frames)
+    assert codec(out) == "h264"
+    assert all(f.std() > 5 for f in frames)
+    per_move = SETTINGS.frames_per_move
+    decisions = frames[per_move - 1 : info["moves"][0] * per_move : per_move]
+    assert all(np.abs(a.astype(int) - b).sum() > 0 for a, b in zip(decisions, decisions[1:]))
+
+
+def test_drawn_vehicle_follows_the_episode(agent):
+    env = MinefieldEnv()
+    scenes, _ = play_episode(agent, env, seed=2, trial=1)
+    geometry = Geometry(16, 256)
+    for scene in scenes:
+        frame = draw_scene(scene, 256).astype(int)
+        close = np.abs(frame - np.array(VEHICLE)).sum(axis=2) < 30
+        ys, xs = np.nonzero(close)
+        px = np.array(geometry.point(scene.vehicle)) / 16.0
+        assert abs(xs.mean() - px[0]) < 4 and abs(ys.mean() - px[1]) < 4
+
+
+@pytest.mark.parametrize("suffix", [".webm", ".avi"])
+def test_opencv_formats(tmp_path, suffix):
+    out = tmp_path / f"v{suffix}"
+    with VideoWriter(out, fps=10) as writer:
+        for i in range(6):
+            writer.write(np.full((64, 64, 3), 40 * i, dtype=np.uint8))
+    assert out.stat().st_size > 0
+
+
+def test_wrong_extension_odd_size_and_unwritable_path_fail_cleanly(tmp_path):
+    with pytest.raises(ValueError, match="extension"):
+        VideoWriter(tmp_path / "v.gif")
+    with pytest.raises(ValueError, match="does not exist"):
+        VideoWriter(tmp_path / "missing" / "v.mp4")
+    out = tmp_path / "v.mp4"
+    with pytest.raises(ValueError, match="even"):
+        with VideoWriter(out) as writer:
+            writer.write(np.zeros((65, 64, 3), dtype=np.uint8))
+    with pytest.raises(ValueError, match="expected 64x64"):
+        with VideoWriter(out) as writer:
+            writer.write(np.zeros((64, 64, 3), dtype=np.uint8))
+            writer.write(np.zeros((32, 32, 3), dtype=np.uint8))
+    with pytest.raises(ValueError, match="uint8"):
+        with VideoWriter(out) as writer:
+            writer.write(np.zeros((64, 64, 4), dtype=np.uint8))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_tiled_video(tmp_path, agent):
+    out = tmp_path / "tiled.mp4"
+    info = record_video(agent, MinefieldEnv(), out, episodes=4, seed=1, settings=SETTINGS, grid=(2, 2), progress=False)
+    meta, frames = decode(out)
+    assert meta["size"] == (256, 256) and len(frames) == info["frames"]
+    assert len(frames) == max(m * SETTINGS.frames_per_move for m in info["moves"]) + SETTINGS.end_frames
+
+
+def test_png_still(tmp_path):
+    env = MinefieldEnv()
+    env.reset(seed=0)
+    path = save_png(draw_scene(env.scene(), 128), tmp_path / "field.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match=".png"):
+        save_png(draw_scene(env.scene(), 128), tmp_path / "field.jpg")
+
+
+@pytest.mark.parametrize("size", [63, 65, 32])
+def test_draw_refuses_bad_sizes(size):
+    env = MinefieldEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="size"):
+        draw_scene(env.scene(), size)
