@@ -1,17 +1,10 @@
-"""Complement coding, the ART normalisation that turns an input x into (x, 1 - x)."""
+"""Which entries of an input are complement-coded: the ART normalisation of x into (x, 1 - x)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from falcon_core.errors import ParameterError
-
-
-def complement_code(x: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Return ``x`` followed by ``1 - x[indices]``: the complement of the chosen entries."""
-    if indices.size == 0:
-        return x
-    return np.concatenate((x, 1.0 - x[indices]))
 
 
 def resolve_indices(spec: object, length: int, name: str) -> np.ndarray:

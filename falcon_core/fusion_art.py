@@ -9,14 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from falcon_core.coding import complement_code, resolve_indices
+from falcon_core.activation_cache import ActivationCache
+from falcon_core.coding import resolve_indices
 from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector
 
 MATCH_TRACKING_STEP = 0.001  # how far above the failed node's state match the vigilance is raised
-_CACHE_ENTRIES = 4  # cached inputs per channel: current and next state, constant query inputs
+_CACHE_SLOTS = 4  # cached inputs per channel: current and next state, constant query inputs
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,7 @@ class Channel:
     rho: float = 0.0  # baseline vigilance, in [0, 1]
     complement: object = False  # complement-code: True/"all", False/"none", or raw indices
     indices: np.ndarray = field(init=False, repr=False, compare=False)
+    index_list: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, 1)
@@ -38,6 +41,7 @@ class Channel:
         check_range("gamma", self.gamma, 0.0)
         check_range("rho", self.rho, 0.0, 1.0)
         object.__setattr__(self, "indices", resolve_indices(self.complement, self.dim, "complement"))
+        object.__setattr__(self, "index_list", self.indices.tolist())
 
     @property
     def field_dim(self) -> int:
@@ -108,7 +112,8 @@ class FusionART:
         self._w = [np.ones((self._capacity, c.field_dim)) for c in self.channels]
         self._norm = [np.full(self._capacity, float(c.field_dim)) for c in self.channels]
         self._inv = [1.0 / (c.alpha + n) for c, n in zip(self.channels, self._norm)]
-        self._cache: list[list[_Cached]] = [[] for _ in self.channels]
+        self._scaled = [c.gamma * w * inv[:, None] for c, w, inv in zip(self.channels, self._w, self._inv)]
+        self._cache = [ActivationCache(c.field_dim, c.gamma, _CACHE_SLOTS, self._capacity) for c in self.channels]
         self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.version = 0  # incremented by every change of the weights
         self._make_views()
@@ -136,74 +141,60 @@ class FusionART:
         """Read-only view of 1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
         return self._views[k][2]
 
+    def scaled_weights(self, k: int) -> np.ndarray:
+        """Read-only view of gamma_k w_j^k / (alpha_k + |w_j^k|): the choice term of a one-hot input is a column."""
+        return self._views[k][3]
+
     def _make_views(self) -> None:
         views = []
         for k in range(len(self.channels)):
-            triple = (self._w[k][: self._n + 1], self._norm[k][: self._n + 1], self._inv[k][: self._n + 1])
-            for view in triple:
+            n = self._n + 1
+            group = (self._w[k][:n], self._norm[k][:n], self._inv[k][:n], self._scaled[k][:n])
+            for view in group:
                 view.flags.writeable = False
-            views.append(triple)
+            views.append(group)
         self._views = views
 
     # ----------------------------------------------------------------- coding and activation
     def code(self, k: int, x: object, name: str = "input") -> np.ndarray:
         """Validate the raw input of channel ``k`` and return it complement-coded as configured."""
         channel = self.channels[k]
-        array = np.asarray(x, dtype=np.float64)
-        if array.shape != (channel.dim,) or not (array.min() >= 0.0 and array.max() <= 1.0):
-            array = check_unit_vector(name, x, channel.dim)
-        return complement_code(array, channel.indices)
+        values = x.tolist() if isinstance(x, np.ndarray) and x.ndim == 1 else None
+        if values is None or len(values) != channel.dim or not _unit_values(values):
+            values = check_unit_vector(name, x, channel.dim).tolist()
+        if channel.indices.size:
+            values += [1.0 - values[i] for i in channel.index_list]
+        return np.array(values)
+
+    def activation(self, k: int, coded: np.ndarray) -> Activation:
+        """Every node's overlap, choice term, match and containment for a coded input (cached)."""
+        cache = self._cache[k]
+        key = coded.tobytes()
+        slot = cache.find(key)
+        if slot < 0:
+            slot = cache.fill(key, coded, *self._views[k][:3])
+        n = self._n + 1
+        return Activation(cache.overlap[slot, :n], cache.term[slot, :n], cache.match[slot, :n], cache.fit[slot, :n])
 
     def overlap(self, k: int, coded: np.ndarray) -> np.ndarray:
-        """|x ^ w_j| for every node, for a coded input of channel ``k`` (cached, patched on learning)."""
-        return self._cached(k, coded).overlap[: self._n + 1]
+        """|x ^ w_j| for every node, for a coded input of channel ``k``."""
+        return self.activation(k, coded).overlap
 
     def term(self, k: int, coded: np.ndarray) -> np.ndarray:
         """gamma_k |x ^ w_j| / (alpha_k + |w_j|) for every node: channel k's share of the choice."""
-        return self._cached(k, coded).term[: self._n + 1]
+        return self.activation(k, coded).term
 
-    def _cached(self, k: int, coded: np.ndarray) -> _Cached:
-        key = coded.tobytes()
-        entries = self._cache[k]
-        for entry in entries:
-            if entry.key == key:
-                return entry
-        n = self._n + 1
-        entry = _Cached(key, coded.copy(), np.empty(self._capacity), np.empty(self._capacity))
-        entry.overlap[:n] = np.minimum(self._w[k][:n], coded).sum(axis=1)
-        np.multiply(entry.overlap[:n], self._inv[k][:n], out=entry.term[:n])
-        entry.term[:n] *= self.channels[k].gamma
-        entries.insert(0, entry)
-        del entries[_CACHE_ENTRIES:]
-        return entry
-
-    def match(self, k: int, coded: np.ndarray, overlap: np.ndarray) -> np.ndarray:
-        """The match m_j^k = |x ^ w_j| / |x| of every node (1 when |x| = 0)."""
-        norm = coded.sum()
-        if norm == 0.0:
-            return np.ones_like(overlap)
-        return overlap / norm
-
-    def choice(self, terms: Sequence[np.ndarray | None]) -> np.ndarray:
-        """T_j = sum_k gamma_k |x^k ^ w_j^k| / (alpha_k + |w_j^k|), from per-channel overlaps.
-
-        A channel whose overlap is None is left out of the choice.
-        """
-        total = np.zeros(self._n + 1)
-        for k, overlap in enumerate(terms):
-            gamma = self.channels[k].gamma
-            if overlap is not None and gamma != 0.0:
-                total += gamma * overlap * self._inv[k][: self._n + 1]
-        return total
+    def match(self, k: int, coded: np.ndarray) -> np.ndarray:
+        """The match m_j^k = |x ^ w_j| / |x| of every node (1 when |x| = 0, 1 for the uncommitted node)."""
+        return self.activation(k, coded).match
 
     def choice_of(self, coded: Sequence[np.ndarray | None]) -> np.ndarray:
         """The choice function for coded inputs (None leaves a channel out), from the cached terms."""
-        total = None
+        total = np.zeros(self._n + 1)
         for k, x in enumerate(coded):
             if x is not None and self.channels[k].gamma != 0.0:
-                term = self.term(k, x)
-                total = term.copy() if total is None else total + term
-        return np.zeros(self._n + 1) if total is None else total
+                total += self.term(k, x)
+        return total
 
     # ----------------------------------------------------------------- the whole presentation
     def resonate(self, inputs: Sequence[object], learn: bool = True) -> int:
@@ -216,27 +207,18 @@ class FusionART:
                 f"inputs has {len(inputs)} channels, expected {len(self.channels)}: one input per channel"
             )
         coded = [self.code(k, x, f"inputs[{k}]") for k, x in enumerate(inputs)]
-        overlaps = [self.overlap(k, c) for k, c in enumerate(coded)]
-        j, overwrite = self.search(coded, overlaps)
+        j, overwrite = self.search(coded)
         return self.learn_node(coded, j, overwrite) if learn else j
 
-    def search(
-        self,
-        coded: Sequence[np.ndarray],
-        overlaps: Sequence[np.ndarray],
-        rho: Sequence[float] | None = None,
-        ok: np.ndarray | None = None,
-    ) -> tuple[int, bool]:
+    def search(self, coded: Sequence[np.ndarray], ok: np.ndarray | None = None) -> tuple[int, bool]:
         """Choice over every channel, vigilance on every channel, match tracking on channel 0."""
-        rho = [c.rho for c in self.channels] if rho is None else rho
-        choice = self.choice(overlaps)
         other_ok = np.ones(self._n + 1, dtype=bool) if ok is None else ok.copy()
         for k in range(1, len(self.channels)):
-            other_ok &= self.match(k, coded[k], overlaps[k]) >= rho[k]
+            other_ok &= self.match(k, coded[k]) >= self.channels[k].rho
         other_ok[self._n] = True
-        state_match = self.match(0, coded[0], overlaps[0])
-        state_match[self._n] = 1.0
-        return first_resonant(choice, state_match, other_ok, float(rho[0]), self.perfect_mismatch)
+        return first_resonant(
+            self.choice_of(coded), self.match(0, coded[0]), other_ok, self.channels[0].rho, self.perfect_mismatch
+        )
 
     # ----------------------------------------------------------------- learning
     def learn_node(self, coded: Sequence[np.ndarray], j: int, overwrite: bool = False) -> int:
@@ -281,13 +263,14 @@ class FusionART:
         for k, w in enumerate(weights):
             self._w[k][: n + 1] = w
             self._w[k][n] = 1.0
-        for entries in self._cache:
-            entries.clear()
-        self._make_views()
+        for cache in self._cache:
+            cache.clear()
         for k, c in enumerate(self.channels):
             norm = self._w[k][: n + 1].sum(axis=1)
             self._norm[k][: n + 1] = norm
             self._inv[k][: n + 1] = 1.0 / (c.alpha + norm)
+            self._scaled[k][: n + 1] = c.gamma * self._w[k][: n + 1] * self._inv[k][: n + 1, None]
+        self._make_views()
         self.version += 1
 
     def _grow(self) -> None:
@@ -301,34 +284,33 @@ class FusionART:
             norm[:old] = self._norm[k][:old]
             self._norm[k] = norm
             self._inv[k] = 1.0 / (c.alpha + norm)
-            for entry in self._cache[k]:
-                entry.grow(self._capacity)
+            scaled = c.gamma * w * self._inv[k][:, None]
+            scaled[:old] = self._scaled[k]
+            self._scaled[k] = scaled
+            self._cache[k].grow(self._capacity)
 
     def _refresh(self, j: int) -> None:
-        """Recompute node j's norms and patch its entry in every cached overlap and choice term."""
+        """Recompute node j's norms and scaled weights, and patch its entry in every activation cache."""
         for k, channel in enumerate(self.channels):
             row = self._w[k][j]
             norm = float(row.sum())
             inv = 1.0 / (channel.alpha + norm)
             self._norm[k][j] = norm
             self._inv[k][j] = inv
-            for entry in self._cache[k]:
-                overlap = float(np.minimum(row, entry.x).sum())
-                entry.overlap[j] = overlap
-                entry.term[j] = channel.gamma * overlap * inv
+            np.multiply(row, channel.gamma * inv, out=self._scaled[k][j])
+            self._cache[k].patch(j, row, norm, inv, j == self._n)
 
 
-class _Cached:
-    """One cached input of a channel: its overlap and choice term with every node."""
+class Activation(NamedTuple):
+    """Per-node activation of one presented input (views, valid until the network changes)."""
 
-    __slots__ = ("key", "x", "overlap", "term")
+    overlap: np.ndarray  # |x ^ w_j|
+    term: np.ndarray  # gamma |x ^ w_j| / (alpha + |w_j|)
+    match: np.ndarray  # |x ^ w_j| / |x|, 1 for the uncommitted node
+    fit: np.ndarray  # |x ^ w_j| / |w_j|: 1 when node j's box contains x
 
-    def __init__(self, key: bytes, x: np.ndarray, overlap: np.ndarray, term: np.ndarray) -> None:
-        self.key, self.x, self.overlap, self.term = key, x, overlap, term
 
-    def grow(self, capacity: int) -> None:
-        for name in ("overlap", "term"):
-            old = getattr(self, name)
-            new = np.empty(capacity)
-            new[: old.size] = old
-            setattr(self, name, new)
+def _unit_values(values: list[float]) -> bool:
+    """True when every value is a finite number in [0, 1] (the fast check of small inputs)."""
+    total = sum(values)
+    return total == total and total != float("inf") and min(values) >= 0.0 and max(values) <= 1.0

@@ -101,6 +101,7 @@ class TDFalcon:
         self._all_valid = None if self.continuous else np.ones(self.n_actions, dtype=bool)
         self._eye = None if self.continuous else np.eye(self.n_actions)
         self._ones_action = np.ones(2 * self.action_dim) if self.continuous else None
+        self._mask_inputs = _MaskInputs()
         self.last_decision = Decision(None, None, False)
 
     # ----------------------------------------------------------------- the public verbs
@@ -208,26 +209,24 @@ class TDFalcon:
         """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking."""
         art, p = self.art, self.params
         n = art.uncommitted
-        action_input = self._ones_action if valid is None else valid.astype(np.float64)
-        choice = art.term(STATE, x1) + art.term(ACTION, action_input)
+        state = art.activation(STATE, x1)
+        action_input = self._ones_action if valid is None else self._mask_inputs[valid.tobytes()]
+        choice = state.term + art.term(ACTION, action_input)
         choice += art.term(REWARD, _GREEDY_REWARD)
-        ok = np.ones(n + 1, dtype=bool)
-        o1 = art.overlap(STATE, x1)
         if p.containment is not None:
-            ok = o1 >= p.containment * art.norms(STATE)
+            ok = state.fit >= p.containment
             ok[n] = True
             choice[~ok] = -np.inf
+        else:
+            ok = np.ones(n + 1, dtype=bool)
         if p.selection_reward_vigilance:
             ok &= art.weights(REWARD)[:, 0] >= p.rho[REWARD]
         if verify and n > 0:
             q_of_action = self._q_all(x1, valid)
-            readout = self._readout()
             proposed = np.argmax(art.weights(ACTION)[:n] * valid, axis=1)
-            ok[:n] &= q_of_action[proposed] >= readout[:n] - p.verify_margin
-        ok[n] = True
-        state_match = o1 * (1.0 / x1.sum())
-        state_match[n] = 1.0
-        return first_resonant(choice, state_match, ok, p.rho[STATE])[0]
+            ok[:n] &= q_of_action[proposed] >= self._readout()[:n] - p.verify_margin
+            ok[n] = True
+        return first_resonant(choice, state.match, ok, p.rho[STATE])[0]
 
     def _max_q(self, y1: np.ndarray, next_mask: object) -> float:
         if self.selection == "enumerate":
@@ -241,17 +240,17 @@ class TDFalcon:
         """Q(s, a) for several discrete actions in one pass: (S, onehot(a), (1, 1)), no reward choice."""
         art, p = self.art, self.params
         n = art.uncommitted
-        w2 = art.weights(ACTION)[:, actions]
-        choice = art.term(STATE, x1)[:, None] + (p.gamma[ACTION] * art.inverse_denominator(ACTION))[:, None] * w2
+        state = art.activation(STATE, x1)
+        choice = art.scaled_weights(ACTION)[:, actions]
+        choice += state.term[:, None]
         nodes = np.argmax(choice, axis=0)
         if p.lookup_vigilance:
-            state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
-            state_match[n] = 1.0
-            ok = w2 >= p.rho[ACTION]
+            ok = art.weights(ACTION)[:, actions] >= p.rho[ACTION]
             ok[n] = True
-            resonant = ok[nodes, np.arange(actions.size)] & (state_match[nodes] >= p.rho[STATE])
-            for column in np.flatnonzero(~resonant):
-                nodes[column] = first_resonant(choice[:, column], state_match, ok[:, column], p.rho[STATE])[0]
+            resonant = ok[nodes, np.arange(actions.size)] & (state.match[nodes] >= p.rho[STATE])
+            if not resonant.all():
+                for column in np.flatnonzero(~resonant):
+                    nodes[column] = first_resonant(choice[:, column], state.match, ok[:, column], p.rho[STATE])[0]
         q = self._readout()[nodes]
         q[nodes == n] = p.initial_q
         return q, nodes
@@ -279,16 +278,13 @@ class TDFalcon:
             return float(q[0])
         art, p = self.art, self.params
         n = art.uncommitted
-        o2 = art.overlap(ACTION, x2)
         choice = art.choice_of((x1, x2, None))
-        ok = o2 * (1.0 / x2.sum()) >= p.rho[ACTION]
-        ok[n] = True
-        state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
-        state_match[n] = 1.0
         if not p.lookup_vigilance:
             j = int(np.argmax(choice))
         else:
-            j, _ = first_resonant(choice, state_match, ok, p.rho[STATE])
+            ok = art.match(ACTION, x2) >= p.rho[ACTION]
+            ok[n] = True
+            j, _ = first_resonant(choice, art.match(STATE, x1), ok, p.rho[STATE])
         return p.initial_q if j == n else float(self._readout()[j])
 
     # ----------------------------------------------------------------- learning
@@ -296,14 +292,17 @@ class TDFalcon:
         art, p = self.art, self.params
         n = art.uncommitted
         x3 = np.array([q_new, 1.0 - q_new])
+        state = art.activation(STATE, x1)
         if self.continuous:
-            o2 = art.overlap(ACTION, x2)
-            choice = art.term(STATE, x1) + art.term(ACTION, x2)
-            m2 = o2 * (1.0 / x2.sum())
+            action = art.activation(ACTION, x2)
+            choice = state.term + action.term
+            m2 = action.match
         else:
-            m2 = art.weights(ACTION)[:, int(np.argmax(x2))]
-            choice = art.term(STATE, x1) + (p.gamma[ACTION] * m2) * art.inverse_denominator(ACTION)
-        o3 = np.minimum(art.weights(REWARD), x3).sum(axis=1)
+            a = int(np.argmax(x2))
+            m2 = art.weights(ACTION)[:, a]
+            choice = state.term + art.scaled_weights(ACTION)[:, a]
+        w3 = art.weights(REWARD)
+        o3 = np.minimum(w3[:, 0], q_new) + np.minimum(w3[:, 1], 1.0 - q_new)
         if p.learn_reward_choice:
             choice += (p.gamma[REWARD] * o3) * art.inverse_denominator(REWARD)
         ok = (m2 >= p.rho[ACTION]) & (o3 >= p.rho[REWARD])
@@ -311,9 +310,7 @@ class TDFalcon:
             gap = q_new - self._readout()
             ok &= (gap >= p.q_window[0]) & (gap <= p.q_window[1])
         ok[n] = True
-        state_match = art.overlap(STATE, x1) * (1.0 / x1.sum())
-        state_match[n] = 1.0
-        j, overwrite = first_resonant(choice, state_match, ok, p.rho[STATE], p.perfect_mismatch)
+        j, overwrite = first_resonant(choice, state.match, ok, p.rho[STATE], p.perfect_mismatch)
         return art.learn_node((x1, x2, x3), j, overwrite)
 
     # ----------------------------------------------------------------- helpers
@@ -408,6 +405,15 @@ class TDFalcon:
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
         return agent
+
+
+class _MaskInputs(dict):
+    """The float action-channel input of each boolean mask (keyed by its bytes), made on first use."""
+
+    def __missing__(self, key: bytes) -> np.ndarray:
+        value = np.frombuffer(key, dtype=bool).astype(np.float64)
+        self[key] = value
+        return value
 
 
 def _node(index: int, art: FusionART) -> int | None:

@@ -27,13 +27,13 @@ def test_choice_and_match_values_by_hand():
     overlap = art.overlap(0, x)
     # |x ^ w0| = min(.4,.2) + min(.3,.6) = 0.5 ; uncommitted: |x| = 0.7
     np.testing.assert_allclose(overlap, [0.5, 0.7])
-    np.testing.assert_allclose(art.match(0, x, overlap), [0.5 / 0.7, 1.0])
+    np.testing.assert_allclose(art.match(0, x), [0.5 / 0.7, 1.0])
+    np.testing.assert_allclose(art.activation(0, x).fit, [0.5 / 0.8, 0.7 / 2.0])
     action = np.array([1.0, 0.0])
-    choice = art.choice([overlap, art.overlap(1, action)])
     expected0 = 0.5 / (0.1 + 0.8) + 1.0 / (0.1 + 1.0)
     expected1 = 0.7 / (0.1 + 2.0) + 1.0 / (0.1 + 2.0)
-    np.testing.assert_allclose(choice, [expected0, expected1])
-    np.testing.assert_allclose(art.choice_of([x, action]), choice)
+    np.testing.assert_allclose(art.choice_of([x, action]), [expected0, expected1])
+    np.testing.assert_allclose(art.choice_of([x, None]), [0.5 / 0.9, 0.7 / 2.1])
 
 
 def test_fuzzy_and_learning_with_partial_beta():
@@ -137,5 +137,9 @@ def test_growth_past_the_initial_capacity_keeps_caches_right():
         art.resonate([rng.random(3)])
     assert art.n_nodes > 8
     fresh = np.minimum(art.weights(0), probe).sum(axis=1)
-    np.testing.assert_allclose(art.overlap(0, probe), fresh)
+    activation = art.activation(0, probe)
+    np.testing.assert_allclose(activation.overlap, fresh)
+    np.testing.assert_allclose(activation.match[:-1], fresh[:-1] / probe.sum())
+    np.testing.assert_allclose(activation.fit, fresh / art.norms(0))
+    np.testing.assert_allclose(art.scaled_weights(0), art.weights(0) / (0.1 + art.norms(0))[:, None])
     np.testing.assert_allclose(art.norms(0), art.weights(0).sum(axis=1))
