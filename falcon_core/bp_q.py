@@ -22,9 +22,9 @@ class BPParameters:
     bp_rate: float = 0.25  # backprop learning rate, > 0
     momentum: float = 0.5  # backprop momentum, in [0, 1)
     init_range: float = 0.5  # initial weights drawn from U(-init_range, init_range), > 0
-    learning_rate: float = 0.5  # TD learning rate of the bounded rule, in [0, 1]
+    learning_rate: float = 1.0  # TD learning rate: the target is Q + rate TD (1: r + discount max Q'), in [0, 1]
     discount: float = 0.9  # TD discount, in [0, 1]
-    bounded: bool = True  # bounded TD target Q + a TD (1 - Q), as for TD-FALCON
+    bounded: bool = False  # bounded target Q + rate TD (1 - Q), as for TD-FALCON (it cannot unlearn a Q near 1)
     terminal_value: str = "reward"  # max Q(s') at a terminal step: "reward" or "zero"
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0

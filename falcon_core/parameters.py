@@ -44,6 +44,7 @@ class FalconParameters:
     containment: float | None = None  # DA containment threshold c, in [0, 1]; None switches it off
     q_window: tuple | None = None  # (low, high) resonance window on target - read-out; None: off
     selection_reward_vigilance: bool = False  # check rho[reward] on the winner during DA selection
+    selection_q_floor: float | None = None  # DA selection skips nodes whose Q is below this; None: off
     perfect_mismatch: bool = False  # reference code: stop on a reset node with state match 1
     q_readout: str = "lower"  # Q of a node: "lower" (w3[0]) or "centre" of its reward box
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
@@ -82,6 +83,8 @@ class FalconParameters:
             set_(self, "verify_margin", check_range("verify_margin", self.verify_margin, 0.0, 1.0))
         if self.containment is not None:
             set_(self, "containment", check_range("containment", self.containment, 0.0, 1.0))
+        if self.selection_q_floor is not None:
+            set_(self, "selection_q_floor", check_range("selection_q_floor", self.selection_q_floor, 0.0, 1.0))
         if self.q_window is not None:
             window = tuple(self.q_window)
             if len(window) != 2:

@@ -43,6 +43,23 @@ PRESETS = MappingProxyType(
                 "selection_reward_vigilance": False,
             }
         ),
+        # DA with a continuous action channel: the robust preset without verification (it is
+        # defined for discrete actions), and a high action vigilance so that a node's action box
+        # stays narrow (width <= 0.05 of the range: 9 degrees of steering). Measured on the
+        # continuous world (seed 0, 3000 trials): rho2 0.8 gives 44%, 0.9 29%, 0.95 72% late success.
+        "continuous": MappingProxyType(
+            {
+                "alpha": (0.1, 0.001, 0.001),
+                "beta": (1.0, 1.0, 1.0),
+                "gamma": (THIRD, THIRD, THIRD),
+                "rho": (0.25, 0.95, 0.75),
+                "complement_state": "all",
+                "verify_margin": None,
+                "containment": 0.95,
+                "q_window": (-0.10, 0.20),
+                "selection_reward_vigilance": False,
+            }
+        ),
         # The reference code's action-enumeration defaults, with its Java port's search: the
         # reward channel left out of the learning choice, and look-ups that take the choice
         # winner without a vigilance test. Without the first, AE collapses into a few general

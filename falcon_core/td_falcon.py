@@ -67,7 +67,8 @@ class TDFalcon:
             )
         self.n_actions = None if self.continuous else check_int("n_actions", n_actions, 1)
         self.action_dim = check_int("action_dim", action_dim, 1) if self.continuous else None
-        self.preset = preset if preset is not None else DEFAULT_PRESET[self.selection]
+        default = "continuous" if self.continuous else DEFAULT_PRESET[self.selection]
+        self.preset = preset if preset is not None else default
         if self.preset not in PRESETS:
             raise fail("preset", preset, "one of " + ", ".join(repr(p) for p in PRESETS))
         self.params = FalconParameters.build(dict(PRESETS[self.preset]), parameters)
@@ -187,7 +188,7 @@ class TDFalcon:
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
-        j = self._direct_search(x1, valid, verify=self.params.verify_margin is not None)
+        j = self._direct_search(x1, valid, verify=self.params.verify_margin is not None, floor=True)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self._random_valid(valid)
@@ -198,15 +199,19 @@ class TDFalcon:
         return int(self._argmax_random(row))
 
     def _act_continuous(self, x1: np.ndarray) -> np.ndarray:
-        j = self._direct_search(x1, None, verify=False)
+        j = self._direct_search(x1, None, verify=False, floor=True)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self.rng.random(self.action_dim)
         self.last_decision = Decision(j, self._readout()[j], False)
         return self._box_centre(self.art.weights(ACTION)[j])
 
-    def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool) -> int:
-        """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking."""
+    def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool, floor: bool = False) -> int:
+        """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking.
+
+        ``verify`` checks each candidate's proposed action by a Q look-up; ``floor`` applies
+        ``selection_q_floor`` (both for choosing an action, not for max Q(s')).
+        """
         art, p = self.art, self.params
         n = art.uncommitted
         state = art.activation(STATE, x1)
@@ -221,11 +226,16 @@ class TDFalcon:
             ok = np.ones(n + 1, dtype=bool)
         if p.selection_reward_vigilance:
             ok &= art.weights(REWARD)[:, 0] >= p.rho[REWARD]
+        if floor and p.selection_q_floor is not None:
+            known_bad = self._readout() < p.selection_q_floor  # left out of the competition, not reset
+            known_bad[n] = False
+            choice[known_bad] = -np.inf
+            ok &= ~known_bad
         if verify and n > 0:
             q_of_action = self._q_all(x1, valid)
             proposed = np.argmax(art.weights(ACTION)[:n] * valid, axis=1)
             ok[:n] &= q_of_action[proposed] >= self._readout()[:n] - p.verify_margin
-            ok[n] = True
+        ok[n] = True
         return first_resonant(choice, state.match, ok, p.rho[STATE])[0]
 
     def _max_q(self, y1: np.ndarray, next_mask: object) -> float:

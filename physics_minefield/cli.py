@@ -13,6 +13,8 @@ from physics_minefield.config import AGENTS, ENVS, ExperimentConfig, load_toml
 
 #: command-line option -> (section, key) in the configuration
 _ENV_OPTIONS = {
+    "controller": "controller",
+    "bearing": "bearing",
     "env": "kind",
     "size": "size",
     "mines": "n_mines",
@@ -74,6 +76,8 @@ def _experiment_options(parser: argparse.ArgumentParser, agent: bool = True) -> 
     env.add_argument("--reward", choices=("delayed", "immediate"), default=None)
     env.add_argument("--sonar", choices=("grid", "continuous"), default=None)
     env.add_argument("--noise", default=None, metavar="SPEC", help="e.g. sonar_gauss=0.5,bearing_flip=0.1")
+    env.add_argument("--controller", choices=("steering", "moves"), default=None, help="continuous world only")
+    env.add_argument("--bearing", choices=("octant", "fine", "continuous"), default=None, help="continuous world only")
     params = parser.add_argument_group("agent parameters")
     params.add_argument("--preset", default=None, help="paper, robust or reference (TD-FALCON)")
     for name in ("alpha", "beta", "gamma", "rho"):

@@ -33,6 +33,8 @@ class EnvConfig:
     reward_scheme: str = "delayed"  # "delayed" or "immediate"
     sonar_mode: str = "grid"  # "grid" (ceil) or "continuous" (unrounded)
     noise: str = ""  # sensor noise spec, e.g. "sonar_gauss=0.5,bearing_flip=0.1"; "" for none
+    controller: str = "steering"  # continuous world only: "steering" (Box action) or "moves" (the five moves)
+    bearing: str = "octant"  # continuous world only: "octant", "fine" (16 sectors) or "continuous"
 
     def __post_init__(self) -> None:
         check_choice("env", self.kind, ENVS)
@@ -41,6 +43,8 @@ class EnvConfig:
         check_choice("reward_scheme", self.reward_scheme, ("delayed", "immediate"))
         check_choice("sonar_mode", self.sonar_mode, ("grid", "continuous"))
         parse_noise(self.noise)
+        check_choice("controller", self.controller, ("steering", "moves"))
+        check_choice("bearing", self.bearing, ("octant", "fine", "continuous"))
 
 
 @dataclass(frozen=True)

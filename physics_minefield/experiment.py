@@ -67,7 +67,13 @@ def make_env(config: ExperimentConfig):  # noqa: ANN201 - a gymnasium.Env
         from physics_minefield.continuous import MinefieldContinuousEnv
 
         return MinefieldContinuousEnv(
-            size=e.size, n_mines=e.n_mines, max_steps=e.max_steps, reward_scheme=e.reward_scheme, noise=e.noise
+            size=e.size,
+            n_mines=e.n_mines,
+            max_steps=e.max_steps,
+            reward_scheme=e.reward_scheme,
+            noise=e.noise,
+            controller=e.controller,
+            bearing=e.bearing,
         )
     from physics_minefield.env import MinefieldEnv
 

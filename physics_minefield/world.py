@@ -110,6 +110,11 @@ class MinefieldWorld:
         self.space.reindex_shapes_for_body(self.body)
         return contact
 
+    def drive(self, velocity: tuple[float, float], duration: float) -> None:
+        """Drive the vehicle at ``velocity`` (cells/s) for one physics step of ``duration`` seconds."""
+        self.body.velocity = velocity
+        self.space.step(duration)
+
     def ray(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
         """Fraction of the segment start->end at which it first meets a mine, or None."""
         hit = self.space.segment_query_first(start, end, 0.0, MINES_ONLY)

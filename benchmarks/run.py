@@ -1,0 +1,320 @@
+"""Speed and memory of the package, measured side by side in one process; prints a table, writes JSON.
+
+    python benchmarks/run.py                # everything but the large task (a few minutes)
+    python benchmarks/run.py --quick        # smaller samples, no 3000-trial runs
+    python benchmarks/run.py --large        # add the 64 x 64 field with 150 mines
+
+Medians of many calls; machines here are shared and noisy, so compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from falcon_core import BPQLearner, TDFalcon
+from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
+from physics_minefield.config import EnvConfig, ExperimentConfig
+from physics_minefield.experiment import run_trials
+from physics_minefield.recording import VideoSettings, episode_frames, play_episode
+from physics_minefield.stats import summarize
+from physics_minefield.storage import atomic_write_json, versions
+from render.draw import draw_scene
+from render.plots import plot_bands
+from render.video import VideoWriter
+
+
+def median_us(fn, repeats: int) -> float:
+    """Median wall-clock microseconds of ``fn()`` over ``repeats`` calls."""
+    times = []
+    clock = time.perf_counter_ns
+    for _ in range(repeats):
+        t0 = clock()
+        fn()
+        times.append(clock() - t0)
+    return float(np.median(times)) / 1000.0
+
+
+def transitions(count: int, seed: int = 0) -> list[tuple]:
+    """Real minefield transitions (random valid actions) to drive the agents with."""
+    env = MinefieldEnv()
+    rng = np.random.default_rng(seed)
+    out = []
+    obs, info = env.reset(seed=seed)
+    while len(out) < count:
+        action = int(rng.choice(np.flatnonzero(info["action_mask"])))
+        nxt, reward, terminated, truncated, next_info = env.step(action)
+        done = terminated or truncated
+        out.append((obs, info["action_mask"], action, reward, nxt, done, None if done else next_info["action_mask"]))
+        obs, info = env.reset() if done else (nxt, next_info)
+    return out
+
+
+def hold_network(agent: TDFalcon, nodes: int, states: list[np.ndarray], rng: np.random.Generator) -> None:
+    """Give the agent ``nodes`` committed nodes made from real states, random actions and Q values."""
+    art = agent.art
+    picks = rng.integers(len(states), size=nodes)
+    w1 = np.array([art.code(0, states[i]) for i in picks] + [np.ones(art.channels[0].field_dim)])
+    w2 = np.vstack([np.eye(5)[rng.integers(5, size=nodes)], np.ones(5)])
+    q = rng.random(nodes)
+    w3 = np.vstack([np.column_stack([q, 1 - q]), [1.0, 1.0]])
+    art.set_weights([w1, w2, w3])
+
+
+def cycle_cost(kind: str, nodes: int, data: list[tuple], repeats: int) -> tuple[float, int]:
+    """Median microseconds of one act + learn on ``data``, with the network held near ``nodes``."""
+    rng = np.random.default_rng(1)
+    if kind == "bp":
+        agent = BPQLearner(13, 5, seed=0)
+    else:
+        agent = TDFalcon(13, n_actions=5, selection="direct" if kind == "da" else "enumerate", seed=0)
+        hold_network(agent, nodes, [d[0] for d in data], rng)
+    index = [0]
+
+    def one() -> None:
+        obs, mask, _, reward, nxt, done, next_mask = data[index[0] % len(data)]
+        index[0] += 1
+        action = agent.act(obs, mask)
+        agent.learn(obs, action, reward, nxt, done, next_mask)
+
+    for _ in range(20):
+        one()
+    cost = median_us(one, repeats)
+    return cost, agent.n_nodes
+
+
+def artlib_cost(nodes: int, data: list[tuple], repeats: int) -> dict | None:
+    """Action choice and TD update of artlib's TD_FALCON on the same states, or None if not installed."""
+    try:
+        from artlib import FuzzyART
+        from artlib.reinforcement.FALCON import TD_FALCON
+    except ImportError:
+        return None
+    state_art = FuzzyART(rho=0.25, alpha=0.1, beta=1.0)
+    action_art = FuzzyART(rho=0.2, alpha=0.001, beta=1.0)
+    reward_art = FuzzyART(rho=0.5, alpha=0.001, beta=1.0)
+    for module, dim in ((state_art, 13), (action_art, 5), (reward_art, 1)):
+        module.set_data_bounds(np.zeros(dim), np.ones(dim))
+    falcon = TD_FALCON(state_art, action_art, reward_art, channel_dims=[26, 10, 2])
+    rng = np.random.default_rng(0)
+    states = np.array([d[0] for d in data], dtype=np.float64)
+    # grow the network to about ``nodes`` clusters with high-vigilance fits of real states
+    state_art.params["rho"] = 0.999
+    while falcon.fusion_art.n_clusters < nodes:
+        batch = states[rng.integers(len(states), size=2)]
+        actions = np.eye(5)[rng.integers(5, size=2)]
+        falcon.partial_fit(
+            state_art.prepare_data(batch), action_art.prepare_data(actions), reward_art.prepare_data(rng.random((2, 1)))
+        )
+    state_art.params["rho"] = 0.25
+    action_space = np.eye(5)
+    index = [0]
+
+    def choose() -> None:
+        s = state_art.prepare_data(states[index[0] % len(states)][None, :])[0]
+        index[0] += 1
+        falcon.get_action(s, action_space=action_space)
+
+    def update() -> None:
+        i = index[0] % (len(states) - 1)
+        index[0] += 1
+        falcon.partial_fit(
+            state_art.prepare_data(states[i : i + 2]),
+            action_art.prepare_data(np.eye(5)[[data[i][2], data[i + 1][2]]]),
+            reward_art.prepare_data(np.array([[data[i][3]], [data[i + 1][3]]])),
+        )
+
+    return {
+        "nodes": int(falcon.fusion_art.n_clusters),
+        "act_us": median_us(choose, repeats),
+        "learn_us": median_us(update, repeats),
+    }
+
+
+def stepper(env, rng: np.random.Generator):  # noqa: ANN001, ANN201 - a gymnasium env; returns a callable
+    """A function that makes one random valid step of ``env``, resetting at episode ends."""
+    state = {"info": env.reset(seed=0)[1]}
+
+    def step() -> None:
+        if hasattr(env.action_space, "n"):
+            action = int(rng.choice(np.flatnonzero(state["info"]["action_mask"])))
+        else:
+            action = rng.uniform(-1, 1, 1).astype(np.float32)
+        _, _, terminated, truncated, state["info"] = env.step(action)
+        if terminated or truncated:
+            state["info"] = env.reset()[1]
+
+    return step
+
+
+def env_costs(repeats: int) -> dict:
+    out = {}
+    for name, env in (("discrete", MinefieldEnv()), ("continuous", MinefieldContinuousEnv())):
+        out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
+        out[f"{name}_reset_us"] = median_us(env.reset, max(200, repeats // 10))
+    return out
+
+
+def render_costs(frames: int) -> dict:
+    env = MinefieldEnv()
+    agent = TDFalcon(13, n_actions=5, seed=0)
+    scenes, _ = play_episode(agent, env, seed=3, trial=1)
+    settings = VideoSettings(fps=30, size=512)
+    scene = scenes[-1]
+    draw = median_us(lambda: draw_scene(scene, 512), frames)
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        count = 0
+        with VideoWriter(Path(folder) / "bench.mp4", 30) as writer:
+            while count < frames:
+                for frame in episode_frames(scenes, settings):
+                    writer.write(frame)
+                    count += 1
+        encode_fps = count / (time.perf_counter() - start)
+    return {"draw_fps": 1e6 / draw, "draw_encode_h264_fps": encode_fps, "frame_px": 512}
+
+
+def full_run(agent: str, trials: int) -> dict:
+    start = time.perf_counter()
+    records, trained = run_trials(ExperimentConfig(agent=agent, trials=trials, seed=0), 0)
+    late = records[-min(1000, trials) :]
+    return {
+        "seconds": time.perf_counter() - start,
+        "nodes": trained.n_nodes,
+        "success_late": summarize(late)["success"],
+        "cycle_us_median": float(np.median([float(r["us_cycle"]) for r in late])),
+        "agent_us_median": float(np.median([float(r["us_agent"]) for r in late])),
+    }
+
+
+def peak_memory(trials: int) -> dict:
+    code = (
+        "import resource, sys\nfrom physics_minefield.config import ExperimentConfig\n"
+        "from physics_minefield.experiment import run_trials\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        f"run_trials(ExperimentConfig(agent='da', trials={trials}), 0)\n"
+        "print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    before, after = (int(v) for v in result.stdout.split())
+    return {"trials": trials, "max_rss_mb": after / 1024, "growth_during_run_mb": (after - before) / 1024}
+
+
+def large_task(trials: int) -> dict:
+    config = ExperimentConfig(agent="da", trials=trials, seed=0, env=EnvConfig(size=64, n_mines=150, max_steps=200))
+    start = time.perf_counter()
+    records, agent = run_trials(config, 0)
+    late = summarize(records[-min(500, trials) :])
+    return {
+        "trials": trials,
+        "success_late": late["success"],
+        "normalized_steps": late["normalized_steps"],
+        "nodes": agent.n_nodes,
+        "seconds": time.perf_counter() - start,
+        "us_cycle": late["us_cycle"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="smaller samples and no 3000-trial runs")
+    parser.add_argument("--large", action="store_true", help="also the 64 x 64 field with 150 mines")
+    parser.add_argument("--out", default="benchmarks/results.json")
+    args = parser.parse_args()
+    repeats = 300 if args.quick else 1000
+    data = transitions(2000)
+    result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick}
+
+    print("agent act + learn, median us per cycle (network held at the given size)")
+    print(f"{'nodes':>6} {'DA':>9} {'AE':>9} {'BP':>9} {'AE/DA':>7}")
+    result["cycles"] = []
+    for nodes in (40, 200, 1000):
+        da, da_nodes = cycle_cost("da", nodes, data, repeats)
+        ae, ae_nodes = cycle_cost("ae", nodes, data, repeats)
+        bp, _ = cycle_cost("bp", nodes, data, repeats)
+        result["cycles"].append({"nodes": nodes, "da_us": da, "ae_us": ae, "bp_us": bp, "ae_over_da": ae / da})
+        print(f"{nodes:>6} {da:9.1f} {ae:9.1f} {bp:9.1f} {ae / da:7.2f}")
+
+    peer = {}
+    for nodes in (40, 200):
+        measured = artlib_cost(nodes, data, max(50, repeats // 10))
+        if measured is None:
+            print("\nartlib not installed (pip install '.[bench]'): peer comparison skipped")
+            break
+        ae = next(c["ae_us"] for c in result["cycles"] if c["nodes"] == nodes)
+        da = next(c["da_us"] for c in result["cycles"] if c["nodes"] == nodes)
+        total = measured["act_us"] + measured["learn_us"]
+        peer[str(nodes)] = {
+            **measured,
+            "artlib_cycle_us": total,
+            "artlib_over_ours_da": total / da,
+            "artlib_over_ours_ae": total / ae,
+        }
+        print(
+            f"\nartlib TD_FALCON at {measured['nodes']} nodes: choice {measured['act_us']:.0f} us + update "
+            f"{measured['learn_us']:.0f} us = {total:.0f} us; ours DA {da:.0f} us ({total / da:.1f}x faster), "
+            f"AE {ae:.0f} us ({total / ae:.1f}x)"
+        )
+    result["artlib"] = peer
+
+    print("\ncost growth with network size (DA act + learn)")
+    sizes = (10, 50, 200, 1000, 5000)
+    growth = [cycle_cost("da", n, data, max(100, repeats // 4))[0] for n in sizes]
+    slope = float(np.polyfit(np.log(sizes), np.log(growth), 1)[0])
+    tail = float(np.polyfit(np.log(sizes[2:]), np.log(growth[2:]), 1)[0])
+    result["growth"] = {"nodes": list(sizes), "da_us": growth, "loglog_slope": slope, "loglog_slope_200_5000": tail}
+    for n, cost in zip(sizes, growth):
+        print(f"{n:>6} nodes: {cost:8.1f} us")
+    print(f"log-log slope {slope:.2f} overall, {tail:.2f} from 200 to 5000 nodes (1 = linear)")
+    plot_bands(
+        {"DA act + learn": (list(sizes), growth, [0.0] * len(sizes))},
+        Path(args.out).with_name("growth.png"),
+        "committed nodes",
+        "median us per cycle",
+        "Cost per cycle against network size",
+    )
+
+    print("\nenvironment")
+    result["env"] = env_costs(repeats)
+    for key, value in result["env"].items():
+        print(f"  {key}: {value:.1f}")
+
+    print("\nrendering at 512 x 512")
+    result["render"] = render_costs(200 if args.quick else 600)
+    fps = result["render"]
+    print(f"  draw only {fps['draw_fps']:.0f} frames/s; draw + H.264 {fps['draw_encode_h264_fps']:.0f} frames/s")
+
+    if not args.quick:
+        print("\nfull 3000-trial runs (env + agent), trials 2001-3000")
+        result["full_runs"] = {agent: full_run(agent, 3000) for agent in ("da", "ae")}
+        for agent, r in result["full_runs"].items():
+            print(
+                f"  {agent}: cycle {r['cycle_us_median']:.0f} us median (agent {r['agent_us_median']:.0f} us), "
+                f"{r['nodes']} nodes, {r['seconds']:.1f} s, late success {r['success_late'] * 100:.1f}%"
+            )
+        da_full, ae_full = result["full_runs"]["da"], result["full_runs"]["ae"]
+        result["full_runs"]["ae_over_da_agent"] = ae_full["agent_us_median"] / da_full["agent_us_median"]
+        result["memory"] = peak_memory(3000)
+        print(
+            f"  peak memory of a 3000-trial DA run: {result['memory']['max_rss_mb']:.0f} MB resident "
+            f"(+{result['memory']['growth_during_run_mb']:.1f} MB during the run)"
+        )
+    if args.large:
+        result["large"] = large_task(1500)
+        r = result["large"]
+        print(
+            f"\n64 x 64 field, 150 mines, 200 steps: late success {r['success_late'] * 100:.1f}%, "
+            f"{r['nodes']} nodes, {r['seconds']:.0f} s, {r['us_cycle']:.0f} us per cycle"
+        )
+    atomic_write_json(args.out, result)
+    print(f"\nwrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

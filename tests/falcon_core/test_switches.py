@@ -1,0 +1,93 @@
+"""Each direct-code-access switch of SPEC section 5 changes what it should, on hand-built networks."""
+
+import numpy as np
+
+from falcon_core import TDFalcon
+
+
+def network(agent: TDFalcon, nodes: list[tuple[list[float], int, float]]) -> None:
+    """Set committed nodes (coded state weights, action, Q) and the uncommitted node."""
+    dim = agent.art.channels[0].field_dim
+    w1 = np.array([n[0] for n in nodes] + [[1.0] * dim])
+    w2 = np.array([np.eye(agent.n_actions)[n[1]] for n in nodes] + [[1.0] * agent.n_actions])
+    w3 = np.array([[n[2], 1.0 - n[2]] for n in nodes] + [[1.0, 1.0]])
+    agent.art.set_weights([w1, w2, w3])
+
+
+STATE = np.array([0.6, 0.4])  # coded with both entries complemented: (0.6, 0.4, 0.4, 0.6)
+
+
+def test_containment_gating_excludes_a_node_whose_box_does_not_contain_the_input():
+    # node 0: a box that misses the input on entry 0 (lower corner 0.7 > 0.6), high Q, action 1
+    # node 1: a box containing the input, lower Q, action 2
+    nodes = [([0.7, 0.0, 0.0, 0.0], 1, 0.9), ([0.5, 0.3, 0.3, 0.5], 2, 0.6)]
+    for containment, expected in ((None, 0), (0.95, 1)):
+        agent = TDFalcon(
+            2, n_actions=3, preset="paper", complement_state="all", rho=(0.0, 0.2, 0.5), containment=containment
+        )
+        network(agent, nodes)
+        agent.act(STATE, explore=False)
+        assert agent.last_decision.node == expected
+
+
+def test_verification_resets_a_winner_whose_lookup_is_below_its_readout_minus_d():
+    # node 0: general, Q 0.9, action 0. node 1: specific to this state, action 0, Q 0.2: the look-up
+    # Q(s, 0) finds node 1 (no reward in the look-up choice). node 2: contained, action 1, Q 0.6.
+    nodes = [([0.1, 0.1, 0.1, 0.1], 0, 0.9), ([0.6, 0.4, 0.4, 0.6], 0, 0.2), ([0.5, 0.3, 0.3, 0.5], 1, 0.6)]
+    plain = TDFalcon(2, n_actions=3, preset="paper", complement_state="all", rho=(0.0, 0.2, 0.5))
+    network(plain, nodes)
+    assert plain.act(STATE, explore=False) == 0 and plain.last_decision.node == 0
+    for margin, node in ((0.25, 2), (0.8, 0)):
+        agent = TDFalcon(
+            2, n_actions=3, preset="paper", complement_state="all", rho=(0.0, 0.2, 0.5), verify_margin=margin
+        )
+        network(agent, nodes)
+        agent.act(STATE, explore=False)
+        assert agent.last_decision.node == node  # 0.2 < 0.9 - 0.25 resets node 0; 0.2 >= 0.9 - 0.8 keeps it
+
+
+def test_q_floor_leaves_known_bad_nodes_out_of_selection():
+    nodes = [([0.6, 0.4, 0.4, 0.6], 0, 0.1)]
+    agent = TDFalcon(2, n_actions=3, preset="paper", complement_state="all", selection_q_floor=0.3)
+    network(agent, nodes)
+    agent.act(STATE, explore=False)
+    assert agent.last_decision.node is None  # only a known-bad node matches: the uncommitted node, a random move
+    agent_without = TDFalcon(2, n_actions=3, preset="paper", complement_state="all")
+    network(agent_without, nodes)
+    assert agent_without.act(STATE, explore=False) == 0
+
+
+def test_complement_coded_entries_double_the_field():
+    assert TDFalcon(13, n_actions=5, complement_state="none").art.channels[0].field_dim == 13
+    assert TDFalcon(13, n_actions=5, complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
+    assert TDFalcon(13, n_actions=5, complement_state="all").art.channels[0].field_dim == 26
+    agent = TDFalcon(3, n_actions=2, complement_state=(1,))
+    np.testing.assert_allclose(agent.art.code(0, [0.2, 0.7, 0.1]), [0.2, 0.7, 0.1, 0.3])
+
+
+def test_q_window_makes_a_new_node_for_a_clearly_worse_target():
+    state = np.array([0.6, 0.4])
+    for window, grows in ((None, False), ((-0.10, 0.20), True)):
+        agent = TDFalcon(
+            2,
+            n_actions=2,
+            preset="paper",
+            complement_state="all",
+            rho=(0.25, 0.2, 0.5),
+            q_window=window,
+            terminal_value="zero",
+        )
+        agent.learn(state, 0, 1.0, state, True)  # from Q 0.5 to 0.625: one node
+        assert agent.n_nodes == 1
+        agent.learn(state, 0, 0.0, state, True)  # target 0.625 - 0.5 * 0.625 * 0.375 = 0.51: 0.115 lower
+        assert (agent.n_nodes == 2) is grows
+
+
+def test_reference_learning_choice_leaves_the_reward_out():
+    """With the reward channel out of the learning choice, the learning winner ignores Q distance."""
+    state = np.array([0.6, 0.4])
+    agent = TDFalcon(2, n_actions=2, preset="paper", complement_state="all", learn_reward_choice=False)
+    network(agent, [([0.6, 0.4, 0.4, 0.6], 0, 0.3), ([0.6, 0.4, 0.4, 0.6], 0, 0.7)])
+    agent._learn(agent.art.code(0, state), np.eye(2)[0], 0.72)  # both resonate; the first by index learns
+    np.testing.assert_allclose(agent.art.weights(2)[:2, 0], [0.3, 0.7])  # min(0.3, 0.72) leaves node 0 at 0.3
+    np.testing.assert_allclose(agent.art.weights(2)[0, 1], 0.28)

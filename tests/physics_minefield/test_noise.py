@@ -1,0 +1,108 @@
+"""Sensor noise: level 0 is the clean sensor, each model has the configured statistics, draws are seeded."""
+
+import numpy as np
+import pytest
+
+from falcon_core import ParameterError
+from physics_minefield import MinefieldEnv
+from physics_minefield.config import ExperimentConfig
+from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
+from physics_minefield.storage import read_csv
+from physics_minefield.sweep import SWEEP_COLUMNS, noise_sweep
+
+
+def observations(noise: str, seed: int, steps: int = 300) -> np.ndarray:
+    env = MinefieldEnv(noise=noise)
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(int(rng.choice(np.flatnonzero(info["action_mask"]))))
+        out.append(obs)
+        if terminated or truncated:
+            obs, info = env.reset()
+    return np.array(out)
+
+
+@pytest.mark.parametrize("model", ["sonar_gauss", "sonar_mult", "sonar_dropout", "sonar_echo", "bearing_flip"])
+def test_level_zero_is_identical_to_no_noise(model):
+    np.testing.assert_array_equal(observations(f"{model}=0", 4), observations("", 4))
+
+
+def test_noise_is_reproducible_from_the_seed_and_differs_across_seeds():
+    a, b = observations("sonar_gauss=0.5,bearing_flip=0.2", 9), observations("sonar_gauss=0.5,bearing_flip=0.2", 9)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, observations("sonar_gauss=0.5,bearing_flip=0.2", 10))
+    assert not np.array_equal(a, observations("", 9))
+
+
+N = 200_000
+
+
+def test_gaussian_distance_noise_has_the_configured_mean_and_spread():
+    rng = np.random.default_rng(0)
+    d = np.array(noisy_distances(parse_noise("sonar_gauss=0.5"), [8.0] * N, rng))
+    assert abs(d.mean() - 8.0) < 0.01 and abs(d.std() - 0.5) < 0.01
+
+
+def test_multiplicative_noise_is_lognormal_around_the_distance():
+    rng = np.random.default_rng(1)
+    d = np.array(noisy_distances(parse_noise("sonar_mult=0.2"), [5.0] * N, rng))
+    assert abs(np.median(d) - 5.0) < 0.02 and abs(np.log(d).std() - 0.2) < 0.005
+
+
+def test_dropout_and_echo_rates():
+    rng = np.random.default_rng(2)
+    d = np.array(noisy_distances(parse_noise("sonar_dropout=0.1"), [3.0] * N, rng))
+    assert abs(np.isinf(d).mean() - 0.1) < 0.005
+    e = np.array(noisy_distances(parse_noise("sonar_echo=0.3"), [4.0] * N, rng))
+    nearer = e < 4.0
+    assert abs(nearer.mean() - 0.3) < 0.005 and abs(e[nearer].mean() - 2.0) < 0.02
+
+
+def test_bearing_flips_by_one_octant_either_way():
+    rng = np.random.default_rng(3)
+    models = parse_noise("bearing_flip=0.25")
+    out = np.array([noisy_octant(models, 4, rng) for _ in range(40_000)])
+    assert abs((out != 4).mean() - 0.25) < 0.01
+    assert set(np.unique(out)) == {3, 4, 5} and abs((out == 3).mean() - (out == 5).mean()) < 0.01
+
+
+def test_dropout_reads_as_nothing_in_range():
+    env = MinefieldEnv(noise="sonar_dropout=1")
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs[:5], 0.0)
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("sonar_blur=1", "not known"),
+        ("sonar_gauss", "no level"),
+        ("sonar_dropout=1.5", "level"),
+        ("sonar_gauss=-1", "level"),
+        ("bearing_flip=x", "number"),
+    ],
+    ids=["unknown", "no-level", "p-above-one", "negative", "not-a-number"],
+)
+def test_bad_noise_specs(spec, message):
+    with pytest.raises(ParameterError, match=message):
+        MinefieldEnv(noise=spec)
+
+
+@pytest.mark.parametrize("protocol", ["train-noisy", "train-clean-test-noisy"])
+def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protocol, capsys):
+    base = ExperimentConfig(trials=15, runs=2, seed=0)
+    rows = noise_sweep(
+        tmp_path, base, ("da", "bp"), "sonar_gauss", (0.0, 1.0), protocol, test_episodes=5, progress=False
+    )
+    table = read_csv(tmp_path / "sweep.csv")
+    assert tuple(table[0]) == SWEEP_COLUMNS and len(table) == len(rows) == 2 * 2 * 2
+    assert {(r["agent"], float(r["level"]), int(r["run"])) for r in table} == {
+        (a, lv, r) for a in ("da", "bp") for lv in (0.0, 1.0) for r in (0, 1)
+    }
+    assert (tmp_path / "sweep_success.png").exists() and (tmp_path / "sweep_nodes.png").exists()
+    before = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.csv") if "runs" in p.parts or "test" in p.parts}
+    noise_sweep(tmp_path, base, ("da", "bp"), "sonar_gauss", (0.0, 1.0), protocol, test_episodes=5, progress=True)
+    assert "finished before, skipped" in capsys.readouterr().err
+    assert all(p.stat().st_mtime_ns == t for p, t in before.items())
