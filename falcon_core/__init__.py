@@ -10,7 +10,7 @@ from falcon_core.fusion_art import Channel, FusionART
 from falcon_core.io import AgentFileError
 from falcon_core.parameters import FalconParameters
 from falcon_core.presets import PRESETS
-from falcon_core.td_falcon import Decision, TDFalcon
+from falcon_core.td_falcon import TDFalcon
 
 __version__ = "0.1.0"
 

@@ -8,10 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector, fail
-from falcon_core.exploration import EpsilonSchedule
 from falcon_core.io import load_archive, save_archive
-from falcon_core.td_falcon import Decision
 
 
 @dataclass(frozen=True)
@@ -42,7 +41,7 @@ class BPParameters:
             raise fail("terminal_value", self.terminal_value, "'reward' or 'zero'")
 
 
-class BPQLearner:
+class BPQLearner(DiscreteAgent):
     """Q(s, a) from an MLP over (raw state, one-hot action), trained online toward the TD target.
 
     The same verbs as ``TDFalcon``; ``n_nodes`` is the number of hidden units.
@@ -57,9 +56,7 @@ class BPQLearner:
             raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
         self.params = BPParameters(**parameters)  # type: ignore[arg-type]
         p = self.params
-        self.seed = seed
-        self.rng = np.random.default_rng(seed)
-        self.exploration = EpsilonSchedule(p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
+        self._init_agent(seed, p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         inputs = self.state_dim + self.n_actions
         r = p.init_range
         self.w1 = self.rng.uniform(-r, r, (inputs + 1, p.hidden))  # last row: bias
@@ -67,17 +64,11 @@ class BPQLearner:
         self._dw1 = np.zeros_like(self.w1)
         self._dw2 = np.zeros_like(self.w2)
         self._eye = np.eye(self.n_actions)
-        self.last_decision = Decision(None, None, False)
 
     @property
     def n_nodes(self) -> int:
         """Hidden units of the network."""
         return self.params.hidden
-
-    @property
-    def epsilon(self) -> float:
-        """Current exploration rate."""
-        return self.exploration.value
 
     def act(self, state: object, mask: object = None, explore: bool = True) -> int:
         """Epsilon-greedy over the valid actions, greedy on the network's Q values."""
@@ -86,10 +77,9 @@ class BPQLearner:
         actions = np.flatnonzero(valid)
         if explore and self.rng.random() < self.exploration.value:
             self.last_decision = Decision(None, None, True)
-            return int(actions[self.rng.integers(actions.size)])
+            return self._random_valid(valid)
         q = self._forward(s, actions)[0]
-        best = np.flatnonzero(q == q.max())
-        choice = best[0] if best.size == 1 else best[self.rng.integers(best.size)]
+        choice = self._argmax_random(q)
         self.last_decision = Decision(None, float(q[choice]), False)
         return int(actions[choice])
 
@@ -145,14 +135,6 @@ class BPQLearner:
         if s.shape != (self.state_dim,) or not (s.min() >= 0.0 and s.max() <= 1.0):
             s = check_unit_vector(name, state, self.state_dim)
         return s
-
-    def _mask(self, mask: object, name: str) -> np.ndarray:
-        if mask is None:
-            return np.ones(self.n_actions, dtype=bool)
-        valid = np.asarray(mask)
-        if valid.shape != (self.n_actions,) or valid.dtype.kind not in "biu" or not valid.any():
-            raise fail(name, mask, f"{self.n_actions} booleans with at least one True")
-        return valid.astype(bool)
 
     def save(self, path: str | os.PathLike) -> None:
         """Save weights, momentum terms, random state and schedule to a ``.npz`` file."""

@@ -8,12 +8,11 @@ one vectorised pass). DA works with discrete actions and with continuous action 
 from __future__ import annotations
 
 import os
-from typing import NamedTuple
 
 import numpy as np
 
+from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
-from falcon_core.exploration import EpsilonSchedule
 from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
 from falcon_core.parameters import FalconParameters
@@ -24,15 +23,7 @@ _GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest
 _ANY_REWARD = np.array([1.0, 1.0])  # x3 of a Q look-up: reward left open
 
 
-class Decision(NamedTuple):
-    """What the last ``act`` did: the winning node (None if random), its Q, whether it explored."""
-
-    node: int | None
-    q: float | None
-    explored: bool
-
-
-class TDFalcon:
+class TDFalcon(DiscreteAgent):
     """A TD-FALCON agent with the verbs of an RL agent: act, learn, q_value, save, load.
 
     ``state_dim`` is the raw state length (values in [0, 1]); the agent complement-codes
@@ -78,9 +69,7 @@ class TDFalcon:
                 "verify_margin is only defined for discrete actions (it looks up the proposed action's Q); "
                 "set verify_margin=None with action_dim"
             )
-        self.seed = seed
-        self.rng = np.random.default_rng(seed)
-        self.exploration = EpsilonSchedule(p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
+        self._init_agent(seed, p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         action_width = self.action_dim if self.continuous else self.n_actions
         if not isinstance(p.complement_state, str) and p.complement_state is not None:
             if any(not 0 <= i < self.state_dim for i in p.complement_state):
@@ -99,22 +88,15 @@ class TDFalcon:
         )
         self._coded: dict[bytes, np.ndarray] = {}
         self._lookups: tuple | None = None  # (state key, network version) -> Q of every action
-        self._all_valid = None if self.continuous else np.ones(self.n_actions, dtype=bool)
         self._eye = None if self.continuous else np.eye(self.n_actions)
         self._ones_action = np.ones(2 * self.action_dim) if self.continuous else None
         self._mask_inputs = _MaskInputs()
-        self.last_decision = Decision(None, None, False)
 
     # ----------------------------------------------------------------- the public verbs
     @property
     def n_nodes(self) -> int:
         """Committed nodes of the network."""
         return self.art.n_nodes
-
-    @property
-    def epsilon(self) -> float:
-        """Current exploration rate (``exploration.step()`` advances it by one trial)."""
-        return self.exploration.value
 
     def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
         """Choose an action for ``state``: random with probability epsilon if ``explore``, else greedy.
@@ -354,25 +336,6 @@ class TDFalcon:
         if not 0 <= action < self.n_actions:
             raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
         return self._eye[int(action)]
-
-    def _mask(self, mask: object, name: str) -> np.ndarray:
-        if mask is None:
-            return self._all_valid
-        valid = np.asarray(mask)
-        if valid.shape != (self.n_actions,) or valid.dtype.kind not in "biu":
-            raise fail(name, mask, f"{self.n_actions} booleans, one per action")
-        valid = valid.astype(bool)
-        if not valid.any():
-            raise ParameterError(f"{name} marks no action as valid: at least one action must be allowed")
-        return valid
-
-    def _random_valid(self, valid: np.ndarray) -> int:
-        actions = np.flatnonzero(valid)
-        return int(actions[self.rng.integers(actions.size)])
-
-    def _argmax_random(self, values: np.ndarray) -> int:
-        best = np.flatnonzero(values == values.max())
-        return int(best[0] if best.size == 1 else best[self.rng.integers(best.size)])
 
     # ----------------------------------------------------------------- persistence
     def save(self, path: str | os.PathLike) -> None:

@@ -9,11 +9,9 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core.errors import ParameterError, check_choice, check_int, check_range
-from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
-from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
+from physics_minefield.base import MinefieldBase
+from physics_minefield.noise import noisy_distances, noisy_octant
 from physics_minefield.sensors import ONE_HOT_BEARINGS, sonar_distances, sonar_readings
-from physics_minefield.world import MINE, WALL, MinefieldWorld
-from render.scene import Ray, Scene
 
 SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))
 BEARINGS = {"octant": 8, "fine": 16, "continuous": 2}
@@ -30,7 +28,7 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-class MinefieldContinuousEnv(gym.Env):
+class MinefieldContinuousEnv(MinefieldBase):
     """The minefield task with continuous motion in a pymunk world.
 
     ## Description
@@ -84,8 +82,6 @@ class MinefieldContinuousEnv(gym.Env):
     - v0: dynamic vehicle, steering or five moves, continuous sonar.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
-
     def __init__(
         self,
         render_mode: str | None = None,
@@ -105,10 +101,7 @@ class MinefieldContinuousEnv(gym.Env):
         noise: str = "",
         frame_size: int = 512,
     ) -> None:
-        check_field(size, n_mines)
-        self.size, self.n_mines = size, n_mines
-        self.max_steps = check_int("max_steps", max_steps, 1)
-        self.reward_scheme = check_choice("reward_scheme", reward_scheme, ("delayed", "immediate"))
+        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size)
         self.controller = check_choice("controller", controller, ("steering", "moves"))
         self.speed = check_range("speed", speed, 0.0, 10.0, low_open=True)
         self.min_speed = check_range("min_speed", min_speed, 0.0, self.speed, low_open=True)
@@ -123,84 +116,42 @@ class MinefieldContinuousEnv(gym.Env):
         self.sonar_range = check_range("sonar_range", sonar_range, 1.0)
         self.bearing = check_choice("bearing", bearing, tuple(BEARINGS))
         self.target_radius = check_range("target_radius", target_radius, 0.05, 2.0)
-        self.noise = parse_noise(noise)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
-        self.render_mode = render_mode
-        self.frame_size = check_int("frame_size", frame_size, 16, 4096)
         if self.controller == "moves":
             self.action_space = gym.spaces.Discrete(5)
         else:
             self.action_space = gym.spaces.Box(-1.0, 1.0, (2 if self.speed_control else 1,), np.float32)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (5 + BEARINGS[self.bearing],), np.float32)
-        self.world = MinefieldWorld(size)
-        self.layout: Layout | None = None
         self.angle = 0.0
-        self.steps = 0
-        self.outcome: str | None = None
-        self.trail: list[tuple[float, float]] = []
-        self._sonar: list[float] = []
-        self._ends: list[tuple[float, float]] = []
-        self._bearing: tuple[float, ...] = ()
 
-    # ----------------------------------------------------------------- gymnasium API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        options = options or {}
-        if "layout" in options:
-            self.layout = layout_from_options(options["layout"], self.size)
-        else:
-            self.layout = draw_layout(self.np_random, self.size, self.n_mines)
-        self.world.set_field(self.layout.mines, self.layout.vehicle)
+    def _start(self) -> None:
         self.angle = heading_angle(self.layout.heading)
-        self.steps, self.outcome = 0, None
-        self.trail = [self.world.position]
-        self._settle()
-        return self._observation(), self._info()
 
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self.layout is None:
-            raise RuntimeError("step() called before reset(): call env.reset() first")
-        if self.outcome is not None:
-            raise RuntimeError(f"step() called after the episode ended ({self.outcome}): call env.reset()")
+    def _carry_out(self, action: Any) -> None:
         turn, speed, distance = self._command(action)
         self.angle = wrap_angle(self.angle + turn)
         duration = distance / speed
         velocity = (speed * math.cos(self.angle), speed * math.sin(self.angle))
-        self.world.contacts.clear()
         for _ in range(self.substeps):
             self.world.drive(velocity, duration / self.substeps)
-            if self.world.contacts or self._distance_to_target() <= self.target_radius:
+            if self.world.contacts or self._at_target():
                 break
         self.world.body.velocity = (0.0, 0.0)
-        self.steps += 1
-        self.trail.append(self.world.position)
-        terminated = truncated = False
-        if MINE in self.world.contacts:
-            self.outcome, terminated = "mine", True
-        elif WALL in self.world.contacts:
-            self.outcome, terminated = "wall", True
-        elif self._distance_to_target() <= self.target_radius:
-            self.outcome, terminated = "success", True
-        elif self.steps >= self.max_steps:
-            self.outcome, truncated = "timeout", True
-        reward = 1.0 if self.outcome == "success" else 0.0
-        if self.outcome is None and self.reward_scheme == "immediate":
-            reward = 1.0 / (1.0 + self._distance_to_target())
-        if self.outcome is None:
-            self._settle()
-        else:
-            self._sense()
-        return self._observation(), reward, terminated, truncated, self._info()
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        from render.draw import draw_scene
+    def _at_target(self) -> bool:
+        return self._distance_to_target() <= self.target_radius
 
-        return draw_scene(self.scene(), self.frame_size)
+    def _turn_around(self) -> None:
+        self.angle = wrap_angle(self.angle + math.pi)
 
-    # ----------------------------------------------------------------- hooks
+    def _heading_angle(self) -> float:
+        return self.angle
+
+    def _shortest_distance(self) -> float:
+        return math.dist(self.layout.target, self.layout.vehicle)
+
+    def _pose(self) -> dict:
+        return {"position": self.world.position, "heading": self.angle}
+
     def _command(self, action: Any) -> tuple[float, float, float]:
         """(turn in radians, speed in cells/s, distance in cells) of one decision."""
         if self.controller == "moves":
@@ -222,7 +173,7 @@ class MinefieldContinuousEnv(gym.Env):
         x, y = self.world.position
         return math.hypot(self.layout.target[0] - x, self.layout.target[1] - y)
 
-    def _mask(self) -> np.ndarray:
+    def _valid_moves(self) -> np.ndarray:
         if self.controller == "steering":
             return np.ones(5, dtype=bool)
         x, y = self.world.position
@@ -235,16 +186,10 @@ class MinefieldContinuousEnv(gym.Env):
             out.append(-0.5 < nx < self.size - 0.5 and -0.5 < ny < self.size - 0.5)
         return np.array(out)
 
-    def _settle(self) -> None:
-        """Sense, turning around first (without spending a step) when no move is valid."""
-        if not self._mask().any():
-            self.angle = wrap_angle(self.angle + math.pi)
-        self._sense()
-
     def _sense(self) -> None:
         position = self.world.position
         directions = [(math.cos(self.angle + a), math.sin(self.angle + a)) for a in SONAR_ANGLES]
-        distances, self._ends = sonar_distances(self.world, position, directions, self.sonar_range)
+        distances, self._sonar_ends = sonar_distances(self.world, position, directions, self.sonar_range)
         tx, ty = self.layout.target
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle
         if self.noise:
@@ -261,35 +206,3 @@ class MinefieldContinuousEnv(gym.Env):
             self._bearing = ONE_HOT_BEARINGS[sector]
         else:
             self._bearing = tuple(1.0 if i == sector else 0.0 for i in range(sectors))
-
-    def _observation(self) -> np.ndarray:
-        return np.array([*self._sonar, *self._bearing], dtype=np.float32)
-
-    def _info(self) -> dict:
-        info = {
-            "action_mask": self._mask() if self.outcome is None else np.zeros(5, dtype=bool),
-            "shortest_distance": math.dist(self.layout.target, self.layout.vehicle),
-            "steps": self.steps,
-            "position": self.world.position,
-            "heading": self.angle,
-        }
-        if self.outcome is not None:
-            info["outcome"] = self.outcome
-        return info
-
-    def scene(self, hud: str = "") -> Scene:
-        """A plain description of the current state for ``render``."""
-        position = self.world.position
-        return Scene(
-            size=self.size,
-            mines=tuple((float(x), float(y)) for x, y in self.layout.mines),
-            mine_radius=self.world.mine_radius,
-            target=(float(self.layout.target[0]), float(self.layout.target[1])),
-            vehicle=position,
-            vehicle_radius=self.world.vehicle_radius,
-            heading=self.angle,
-            rays=tuple(Ray(position, end, reading) for end, reading in zip(self._ends, self._sonar)),
-            trail=tuple(self.trail),
-            hud=hud,
-            outcome=self.outcome,
-        )

@@ -63,28 +63,20 @@ def run_seeds(seed: int, run: int) -> tuple[int, int]:
 def make_env(config: ExperimentConfig):  # noqa: ANN201 - a gymnasium.Env
     """The environment a configuration describes."""
     e = config.env
+    common = {
+        "size": e.size,
+        "n_mines": e.n_mines,
+        "max_steps": e.max_steps,
+        "reward_scheme": e.reward_scheme,
+        "noise": e.noise,
+    }
     if e.kind == "continuous":
         from physics_minefield.continuous import MinefieldContinuousEnv
 
-        return MinefieldContinuousEnv(
-            size=e.size,
-            n_mines=e.n_mines,
-            max_steps=e.max_steps,
-            reward_scheme=e.reward_scheme,
-            noise=e.noise,
-            controller=e.controller,
-            bearing=e.bearing,
-        )
+        return MinefieldContinuousEnv(controller=e.controller, bearing=e.bearing, **common)
     from physics_minefield.env import MinefieldEnv
 
-    return MinefieldEnv(
-        size=e.size,
-        n_mines=e.n_mines,
-        max_steps=e.max_steps,
-        reward_scheme=e.reward_scheme,
-        sonar_mode=e.sonar_mode,
-        noise=e.noise,
-    )
+    return MinefieldEnv(sonar_mode=e.sonar_mode, **common)
 
 
 def make_agent(config: ExperimentConfig, seed: int, env) -> TDFalcon | BPQLearner:  # noqa: ANN001

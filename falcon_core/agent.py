@@ -1,0 +1,58 @@
+"""What the agents share: the exploration schedule, valid-action masks and random tie-breaking."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from falcon_core.errors import ParameterError, fail
+from falcon_core.exploration import EpsilonSchedule
+
+
+class Decision(NamedTuple):
+    """What the last ``act`` did: the winning node (None if random), its Q, whether it explored."""
+
+    node: int | None
+    q: float | None
+    explored: bool
+
+
+class DiscreteAgent:
+    """Epsilon-greedy bookkeeping of an agent over ``n_actions`` discrete actions (or continuous ones)."""
+
+    n_actions: int | None
+    rng: np.random.Generator
+    exploration: EpsilonSchedule
+
+    def _init_agent(self, seed: int | None, start: float, decay: float, floor: float) -> None:
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.exploration = EpsilonSchedule(start, decay, floor)
+        self.last_decision = Decision(None, None, False)
+        self._all_valid = None if self.n_actions is None else np.ones(self.n_actions, dtype=bool)
+
+    @property
+    def epsilon(self) -> float:
+        """Current exploration rate (``exploration.step()`` advances it by one trial)."""
+        return self.exploration.value
+
+    def _mask(self, mask: object, name: str) -> np.ndarray:
+        """The valid-action mask as booleans; None means every action is valid."""
+        if mask is None:
+            return self._all_valid
+        valid = mask if isinstance(mask, np.ndarray) and mask.dtype == bool else np.asarray(mask)
+        if valid.shape != (self.n_actions,) or valid.dtype.kind not in "biu":
+            raise fail(name, mask, f"{self.n_actions} booleans, one per action")
+        if not valid.any():
+            raise ParameterError(f"{name} marks no action as valid: at least one action must be allowed")
+        return valid.astype(bool, copy=False)
+
+    def _random_valid(self, valid: np.ndarray) -> int:
+        actions = np.flatnonzero(valid)
+        return int(actions[self.rng.integers(actions.size)])
+
+    def _argmax_random(self, values: np.ndarray) -> int:
+        """Index of the largest value, ties broken at random."""
+        best = np.flatnonzero(values == values.max())
+        return int(best[0] if best.size == 1 else best[self.rng.integers(best.size)])

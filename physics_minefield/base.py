@@ -1,0 +1,184 @@
+"""What every minefield environment shares: the episode loop, episode ends, info, rendering.
+
+A variant overrides small hooks (start the vehicle, carry out an action, sense, reward, the
+valid-move mask, its pose in info) rather than copying the loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from falcon_core.errors import ParameterError, check_choice, check_int
+from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
+from physics_minefield.noise import parse_noise
+from physics_minefield.world import MINE, WALL, MinefieldWorld
+from render.scene import Ray, Scene
+
+OUTCOMES = ("success", "mine", "wall", "timeout")
+
+
+class MinefieldBase(gym.Env):
+    """The episode loop of the minefield task; subclasses supply the motion and the sensing."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        render_mode: str | None,
+        size: int,
+        n_mines: int,
+        max_steps: int,
+        reward_scheme: str,
+        noise: str,
+        frame_size: int,
+    ) -> None:
+        check_field(size, n_mines)
+        self.size, self.n_mines = size, n_mines
+        self.max_steps = check_int("max_steps", max_steps, 1)
+        self.reward_scheme = check_choice("reward_scheme", reward_scheme, ("delayed", "immediate"))
+        self.noise = parse_noise(noise)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
+        self.render_mode = render_mode
+        self.frame_size = check_int("frame_size", frame_size, 16, 4096)
+        self.world = MinefieldWorld(size)
+        self.layout: Layout | None = None
+        self.steps = 0
+        self.outcome: str | None = None
+        self.trail: list[tuple[float, float]] = []
+        self._mask = np.ones(5, dtype=bool)
+        self._sonar: list[float] = []
+        self._sonar_ends: list[tuple[float, float]] = []
+        self._bearing: tuple[float, ...] = ()
+
+    # ----------------------------------------------------------------- gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        options = options or {}
+        if "layout" in options:
+            self.layout = layout_from_options(options["layout"], self.size)
+        else:
+            self.layout = draw_layout(self.np_random, self.size, self.n_mines)
+        self.world.set_field(self.layout.mines, self.layout.vehicle)
+        self._start()
+        self.steps, self.outcome = 0, None
+        self.trail = [self.world.position]
+        self._settle()
+        return self._observation(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self.layout is None:
+            raise RuntimeError("step() called before reset(): call env.reset() first")
+        if self.outcome is not None:
+            raise RuntimeError(f"step() called after the episode ended ({self.outcome}): call env.reset()")
+        self.world.contacts.clear()
+        self._carry_out(action)
+        self.steps += 1
+        self.trail.append(self.world.position)
+        if MINE in self.world.contacts:
+            self.outcome = "mine"
+        elif WALL in self.world.contacts:
+            self.outcome = "wall"
+        elif self._at_target():
+            self.outcome = "success"
+        elif self.steps >= self.max_steps:
+            self.outcome = "timeout"
+        reward = 1.0 if self.outcome == "success" else 0.0
+        if self.outcome is None and self.reward_scheme == "immediate":
+            reward = 1.0 / (1.0 + self._distance_to_target())
+        if self.outcome is None:
+            self._settle()
+        else:
+            self._sense()
+        terminated = self.outcome in ("success", "mine", "wall")
+        return self._observation(), reward, terminated, self.outcome == "timeout", self._info()
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from render.draw import draw_scene
+
+        return draw_scene(self.scene(), self.frame_size)
+
+    # ----------------------------------------------------------------- hooks
+    def _start(self) -> None:
+        """Set the vehicle's pose from ``self.layout`` (the world has placed its body)."""
+        raise NotImplementedError
+
+    def _carry_out(self, action: Any) -> None:
+        """Check ``action`` and move the vehicle through the world; contacts land in ``world.contacts``."""
+        raise NotImplementedError
+
+    def _at_target(self) -> bool:
+        raise NotImplementedError
+
+    def _distance_to_target(self) -> float:
+        """Distance to the target in moves (for the immediate reward)."""
+        raise NotImplementedError
+
+    def _valid_moves(self) -> np.ndarray:
+        """Boolean mask of the actions offered now (5 entries)."""
+        raise NotImplementedError
+
+    def _turn_around(self) -> None:
+        """Turn 180 degrees without spending a step (when no move is valid)."""
+        raise NotImplementedError
+
+    def _sense(self) -> None:
+        """Set ``_sonar``, ``_sonar_ends`` and ``_bearing`` from the world."""
+        raise NotImplementedError
+
+    def _heading_angle(self) -> float:
+        """The heading in radians, 0 = +x, clockwise positive (y downward)."""
+        raise NotImplementedError
+
+    def _shortest_distance(self) -> float:
+        raise NotImplementedError
+
+    def _pose(self) -> dict:
+        """Entries of ``info`` that describe the vehicle's pose."""
+        raise NotImplementedError
+
+    # ----------------------------------------------------------------- shared helpers
+    def _settle(self) -> None:
+        """Find the valid moves, turning around first when there are none, then sense."""
+        self._mask = self._valid_moves()
+        if not self._mask.any():
+            self._turn_around()
+            self._mask = self._valid_moves()
+        self._sense()
+
+    def _observation(self) -> np.ndarray:
+        return np.array([*self._sonar, *self._bearing], dtype=np.float32)
+
+    def _info(self) -> dict:
+        info = {
+            "action_mask": self._mask.copy() if self.outcome is None else np.zeros(5, dtype=bool),
+            "shortest_distance": self._shortest_distance(),
+            "steps": self.steps,
+            **self._pose(),
+        }
+        if self.outcome is not None:
+            info["outcome"] = self.outcome
+        return info
+
+    def scene(self, hud: str = "") -> Scene:
+        """A plain description of the current state for ``render`` (no pymunk objects)."""
+        position = self.world.position
+        rays = tuple(Ray(position, (float(e[0]), float(e[1])), float(r)) for e, r in zip(self._sonar_ends, self._sonar))
+        return Scene(
+            size=self.size,
+            mines=tuple((float(x), float(y)) for x, y in self.layout.mines),
+            mine_radius=self.world.mine_radius,
+            target=(float(self.layout.target[0]), float(self.layout.target[1])),
+            vehicle=position,
+            vehicle_radius=self.world.vehicle_radius,
+            heading=self._heading_angle(),
+            rays=rays,
+            trail=tuple(self.trail),
+            hud=hud,
+            outcome=self.outcome,
+        )
