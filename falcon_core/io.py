@@ -6,7 +6,9 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -27,11 +29,24 @@ def save_archive(path: str | os.PathLike, header: dict, arrays: dict[str, np.nda
     full_header = {"format": FORMAT, "format_version": FORMAT_VERSION, **header}
     payload = {_HEADER: np.array(json.dumps(full_header))}
     payload.update(arrays)
+    return atomic_write(target, lambda handle: np.savez(handle, **payload))
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
+    """Write a file through ``write(handle)`` into a temporary file beside it, then rename it into place.
+
+    The file gets the permissions of a new file under the current umask; on any error the
+    temporary file is removed and ``path`` is left as it was.
+    """
+    target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as handle:
-            np.savez(handle, **payload)
+            write(handle)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -41,6 +41,8 @@ class FalconParameters:
     lookup_vigilance: bool = True  # state and action vigilance in Q look-ups (the Java port: False)
     complement_state: Any = "all"  # which raw state entries to complement-code: "all", "none", indices
     verify_margin: float | None = None  # DA verification margin d, >= 0; None switches it off
+    verify_tracking: bool = True  # a verification reset raises the state vigilance (match tracking);
+    #   False: the rejected node only leaves the competition
     containment: float | None = None  # DA containment threshold c, in [0, 1]; None switches it off
     q_window: tuple | None = None  # (low, high) resonance window on target - read-out; None: off
     selection_reward_vigilance: bool = False  # check rho[reward] on the winner during DA selection

@@ -216,7 +216,11 @@ class TDFalcon(DiscreteAgent):
         if verify and n > 0:
             q_of_action = self._q_all(x1, valid)
             proposed = np.argmax(art.weights(ACTION)[:n] * valid, axis=1)
-            ok[:n] &= q_of_action[proposed] >= self._readout()[:n] - p.verify_margin
+            confirmed = q_of_action[proposed] >= self._readout()[:n] - p.verify_margin
+            if p.verify_tracking:
+                ok[:n] &= confirmed
+            else:
+                choice[:n][~confirmed] = -np.inf
         ok[n] = True
         return first_resonant(choice, state.match, ok, p.rho[STATE])[0]
 

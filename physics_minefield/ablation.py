@@ -28,6 +28,9 @@ VARIANTS = {
         "rho": (0.25, 0.2, 0.75),
     },
     "robust": {"preset": "robust"},
+    "robust, look-ups without vigilance": {"preset": "robust", "lookup_vigilance": False},
+    "robust, verification without match tracking": {"preset": "robust", "verify_tracking": False},
+    "robust + Q floor 0.2": {"preset": "robust", "selection_q_floor": 0.2},
 }
 
 
@@ -44,7 +47,7 @@ def ablation(
     variants = VARIANTS if variants is None else variants
     root = Path(out)
     experiments = {
-        label: (base.replace(agent="da", params=params), root / folder_name(label.replace("+", "plus ")))
+        label: (base.replace(agent="da", params=params), root / folder_name(label))
         for label, params in variants.items()
     }
     summaries = run_many(experiments, workers, dask, force, progress)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -21,8 +22,8 @@ AGENTS = {
 
 
 def folder_name(label: str) -> str:
-    """A label as a folder name ("DA robust" -> "da-robust")."""
-    return label.lower().replace(" ", "-")
+    """A label as a folder name: lower case, every run of other characters one dash ("DA robust" -> "da-robust")."""
+    return re.sub(r"[^a-z0-9]+", "-", label.lower().replace("+", " plus ")).strip("-")
 
 
 def reproduce(

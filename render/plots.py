@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
+
+from render.files import publish, temporary_beside
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -73,11 +74,10 @@ def plot_bands(
 def _save(figure: plt.Figure, path: str | os.PathLike) -> None:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=target.suffix)
-    os.close(fd)
+    tmp = temporary_beside(target, target.suffix)
     try:
         figure.savefig(tmp)
-        os.replace(tmp, target)
+        publish(tmp, target)
     finally:
         plt.close(figure)
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from render.files import publish, temporary_beside
 
 
 def save_png(frame: np.ndarray, path: str | os.PathLike) -> Path:
@@ -21,12 +22,10 @@ def save_png(frame: np.ndarray, path: str | os.PathLike) -> Path:
     if not ok:
         raise RuntimeError("OpenCV could not encode the PNG")
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".png")
+    tmp = temporary_beside(target, ".png")
     try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data.tobytes())
-        os.replace(tmp, target)
+        tmp.write_bytes(data.tobytes())
+        return publish(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
-    return target

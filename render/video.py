@@ -7,11 +7,12 @@ written under a temporary name and renamed when closed: an error leaves no half-
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+
+from render.files import publish, temporary_beside
 
 FORMATS = {".mp4": "H.264 via imageio-ffmpeg", ".webm": "VP8 via OpenCV", ".avi": "MJPG via OpenCV"}
 
@@ -36,9 +37,7 @@ class VideoWriter:
             raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} does not exist")
         if not os.access(parent, os.W_OK):
             raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} is not writable")
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{self.path.stem}.", suffix=self.suffix)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        self._tmp = temporary_beside(self.path, self.suffix)
         self.fps = float(fps)
         self.size = size  # (width, height), fixed by the first frame when None
         self.frames = 0
@@ -101,8 +100,7 @@ class VideoWriter:
         else:
             self._sink.release()
         self._sink = None
-        os.replace(self._tmp, self.path)
-        return self.path
+        return publish(self._tmp, self.path)
 
     def abort(self) -> None:
         """Stop writing and remove the partial file."""

@@ -1,5 +1,7 @@
 """TD-FALCON: direct code access, action enumeration, bounded TD learning, validation, save and load."""
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -123,6 +125,10 @@ def test_save_and_load_make_the_same_decisions(tmp_path):
         agent.learn(s, int(agent.act(s)), float(rng.random() < 0.2), s2, bool(rng.random() < 0.1))
     path = tmp_path / "agent.npz"
     agent.save(path)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file, not the temporary file's 0600
+    assert [p.name for p in tmp_path.iterdir()] == ["agent.npz"]
     twin = TDFalcon.load(path)
     assert twin.n_nodes == agent.n_nodes and twin.preset == agent.preset and twin.params == agent.params
     states = rng.random((200, 4))
