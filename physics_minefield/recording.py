@@ -51,7 +51,7 @@ def play_episode(agent, env, seed: int | None, trial: int) -> tuple[list[Scene],
             shown = " ".join(f"{v:+.2f}" for v in np.atleast_1d(to_env_action(env, to_agent_action(env, action))))
         node = "random" if decision.node is None else f"node {decision.node}"
         q = "" if decision.q is None else f" Q {decision.q:.2f}"
-        hud = f"episode {trial}  step {info['steps']}  {shown}  eps {agent.epsilon:.3f}  {node}{q}"
+        hud = f"episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}"
         scenes.append(env.scene(hud=hud))
         if terminated or truncated:
             return scenes, info

@@ -119,6 +119,8 @@ def _text(frame: np.ndarray, text: str, g: Geometry) -> None:
     if not text:
         return
     scale = g.band / 40.0
+    (width, _), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    scale *= min(1.0, (frame.shape[1] - 12) / max(width, 1))  # shrink a long line to fit the frame
     cv2.putText(frame, text, (6, int(g.band * 0.72)), cv2.FONT_HERSHEY_SIMPLEX, scale, HUD_TEXT, 1, cv2.LINE_AA)
 
 

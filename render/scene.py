@@ -45,13 +45,11 @@ class Scene:
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     """The scene a fraction ``t`` (0 to 1) of the way from ``a`` to ``b``.
 
-    The vehicle and its heading move; the rays of ``a`` travel with the vehicle until ``t``
-    reaches 1, where ``b`` is returned whole.
+    The vehicle and its heading move; the rays stay as ``a`` sensed them (they show what the
+    decision was based on) until ``t`` reaches 1, where ``b`` is returned whole.
     """
     if t >= 1.0:
         return b
     vehicle = (a.vehicle[0] + (b.vehicle[0] - a.vehicle[0]) * t, a.vehicle[1] + (b.vehicle[1] - a.vehicle[1]) * t)
     turn = (b.heading - a.heading + math.pi) % (2 * math.pi) - math.pi
-    shift = (vehicle[0] - a.vehicle[0], vehicle[1] - a.vehicle[1])
-    rays = tuple(Ray(vehicle, (r.end[0] + shift[0], r.end[1] + shift[1]), r.reading) for r in a.rays)
-    return replace(a, vehicle=vehicle, heading=a.heading + turn * t, rays=rays, trail=a.trail + (vehicle,), hud=b.hud)
+    return replace(a, vehicle=vehicle, heading=a.heading + turn * t, trail=a.trail + (vehicle,), hud=b.hud)
