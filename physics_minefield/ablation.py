@@ -85,6 +85,6 @@ def ablation_markdown(summaries: dict[str, dict], variants: dict[str, dict], bas
             f"{s['runs_at_90']}/{len(per_run)} | {s['late']['nodes']['mean']:.0f} | "
             f"{'-' if math.isnan(steps) else f'{steps:.3f}'} | {s['late']['us_agent']['mean']:.0f} |"
         )
-    lines += ["", "Parameters of each variant (on top of the paper preset):", ""]
+    lines += ["", "Parameters of each variant (a preset, then the values that differ from it):", ""]
     lines += [f"- {label}: `{params}`" for label, params in variants.items()]
     return "\n".join(lines) + "\n"

@@ -190,8 +190,9 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     existing = folder / "config.json"
     if existing.exists():
         try:
-            previous = json.loads(existing.read_text())["config"]
-        except (json.JSONDecodeError, KeyError):
+            # fill fields added since with today's defaults: a new field at its default changes nothing
+            previous = ExperimentConfig.from_dict(json.loads(existing.read_text())["config"]).to_dict()
+        except (json.JSONDecodeError, KeyError, TypeError, ParameterError):
             previous = None
         if previous is None or _comparable(previous) != _comparable(config.to_dict()):
             if not force:

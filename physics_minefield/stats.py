@@ -46,7 +46,7 @@ BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_
 def normalized_steps(trials: Sequence[dict]) -> float:
     """Over successful trials: sum of steps / sum of shortest distances (1.0 = shortest paths)."""
     wins = [t for t in trials if t["outcome"] == "success"]
-    shortest = sum(int(t["shortest_distance"]) for t in wins)
+    shortest = sum(float(t["shortest_distance"]) for t in wins)
     return sum(int(t["steps"]) for t in wins) / shortest if shortest else math.nan
 
 

@@ -63,6 +63,14 @@ def test_block_arithmetic_on_a_hand_made_table():
 SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))
 
 
+def test_continuous_world_runs_and_summarises(tmp_path):
+    """Straight-line shortest distances are fractional; the summaries must take them as read from CSV."""
+    config = ExperimentConfig(agent="da", trials=20, runs=1, env=EnvConfig(kind="continuous", size=8, n_mines=3))
+    summary = run_experiment(config, tmp_path, progress=False)
+    trials = read_csv(tmp_path / "trials.csv")
+    assert any("." in t["shortest_distance"] for t in trials) and summary["blocks"]
+
+
 def test_files_have_the_documented_columns(tmp_path):
     summary = run_experiment(SMALL, tmp_path, progress=False)
     trials = read_csv(tmp_path / "trials.csv")
@@ -92,6 +100,18 @@ def test_another_configuration_is_refused_unless_forced(tmp_path):
         run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, progress=False)
     run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, force=True, progress=False)
     assert len(read_csv(tmp_path / "trials.csv")) == 20
+
+
+def test_results_from_before_a_new_default_field_still_resume(tmp_path):
+    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    saved = json.loads((tmp_path / "config.json").read_text())
+    del saved["config"]["env"]["bearing"]  # as written before the field existed
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    saved["config"]["env"]["size"] = 9
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ConfigMismatchError):
+        run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
 
 
 def test_process_pool_and_dask_equal_serial(tmp_path):
