@@ -45,14 +45,15 @@ PRESETS = MappingProxyType(
         ),
         # DA with a continuous action channel: the robust preset without verification (it is
         # defined for discrete actions), and a high action vigilance so that a node's action box
-        # stays narrow (width <= 0.05 of the range: 9 degrees of steering). Measured on the
-        # continuous world (seed 0, 3000 trials): rho2 0.8 gives 44%, 0.9 29%, 0.95 72% late success.
+        # stays narrow (width <= 0.05 of the range: 9 degrees of steering). Chosen on the continuous
+        # world (3000 trials; one seed: rho2 0.8 44%, 0.9 29%, 0.95 72% in trials 2501-3000; five
+        # seeds: rho (0.25, 0.95) 69.6%, (0.25, 0.97) 71.5% with 530 nodes, (0.3, 0.95) 70.5% with 300).
         "continuous": MappingProxyType(
             {
                 "alpha": (0.1, 0.001, 0.001),
                 "beta": (1.0, 1.0, 1.0),
                 "gamma": (THIRD, THIRD, THIRD),
-                "rho": (0.25, 0.95, 0.75),
+                "rho": (0.3, 0.95, 0.75),
                 "complement_state": "all",
                 "verify_margin": None,
                 "containment": 0.95,
