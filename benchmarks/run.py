@@ -138,14 +138,18 @@ def artlib_cost(nodes: int, data: list[tuple], repeats: int) -> dict | None:
 
 
 def stepper(env, rng: np.random.Generator):  # noqa: ANN001, ANN201 - a gymnasium env; returns a callable
-    """A function that makes one random valid step of ``env``, resetting at episode ends."""
-    state = {"info": env.reset(seed=0)[1]}
+    """A function that makes one step of ``env`` with pre-drawn random choices, resetting at episode ends."""
+    state = {"info": env.reset(seed=0)[1], "i": 0}
+    picks = rng.integers(0, 1 << 30, size=1 << 16)
+    steering = rng.uniform(-1, 1, (1 << 16, 1)).astype(np.float32)
 
     def step() -> None:
+        i = state["i"] = (state["i"] + 1) % picks.size
         if hasattr(env.action_space, "n"):
-            action = int(rng.choice(np.flatnonzero(state["info"]["action_mask"])))
+            valid = np.flatnonzero(state["info"]["action_mask"])
+            action = int(valid[picks[i] % valid.size])
         else:
-            action = rng.uniform(-1, 1, 1).astype(np.float32)
+            action = steering[i]
         _, _, terminated, truncated, state["info"] = env.step(action)
         if terminated or truncated:
             state["info"] = env.reset()[1]

@@ -108,7 +108,7 @@ class MinefieldEnv(MinefieldBase):
         self.cell, self.heading = self.layout.vehicle, self.layout.heading
 
     def _carry_out(self, action: Any) -> None:
-        if not self.action_space.contains(action):
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < 5:
             raise ValueError(f"action={action!r} is not allowed: expected an integer in [0, 4]")
         action = int(action)
         if self._mask[action]:

@@ -94,19 +94,19 @@ class MinefieldWorld:
         Returns the first contact point of the vehicle's centre, or None if the path is free.
         The contact itself is reported by pymunk's callback during the step.
         """
-        start = self.body.position
-        hit = self.space.segment_query_first(start, destination, self.vehicle_radius, MINES_ONLY)
-        end = pymunk.Vec2d(*destination)
+        x0, y0 = self.body.position
+        x1, y1 = float(destination[0]), float(destination[1])
+        hit = self.space.segment_query_first((x0, y0), (x1, y1), self.vehicle_radius, MINES_ONLY)
         contact = None
         if hit is not None:
-            length = (end - start).length
+            length = math.hypot(x1 - x0, y1 - y0)
             fraction = min(1.0, hit.alpha + PENETRATION / length) if length > 0 else 1.0
-            end = start + (end - start) * fraction
+            x1, y1 = x0 + (x1 - x0) * fraction, y0 + (y1 - y0) * fraction
             contact = (float(hit.point.x), float(hit.point.y))
-        self.body.velocity = (end - start) / duration
+        self.body.velocity = ((x1 - x0) / duration, (y1 - y0) / duration)
         self.space.step(duration)
         self.body.velocity = (0.0, 0.0)
-        self.body.position = end
+        self.body.position = (x1, y1)
         self.space.reindex_shapes_for_body(self.body)
         return contact
 
