@@ -17,8 +17,6 @@ from physics_minefield.noise import parse_noise
 from physics_minefield.world import MINE, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
-OUTCOMES = ("success", "mine", "wall", "timeout")
-
 
 class MinefieldBase(gym.Env):
     """The episode loop of the minefield task; subclasses supply the motion and the sensing."""

@@ -15,7 +15,6 @@ from falcon_core.errors import ParameterError, check_int
 
 MIN_SIZE, MAX_SIZE = 4, 256  # cells a side
 HEADING_VECTORS = np.array([(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1)], dtype=np.int64)
-HEADING_NAMES = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 Cell = tuple[int, int]
 
 

@@ -10,18 +10,13 @@ from physics_minefield.layout import HEADING_STEPS
 
 
 class Move(IntEnum):
-    """The discrete actions: a turn relative to the heading, then one cell along the new heading."""
+    """The discrete actions: a turn of (value - 2) octants relative to the heading, then one cell along it."""
 
     LEFT_90 = 0
     LEFT_45 = 1
     STRAIGHT = 2
     RIGHT_45 = 3
     RIGHT_90 = 4
-
-    @property
-    def turn(self) -> int:
-        """The turn in octants (-2 .. +2, clockwise positive)."""
-        return int(self) - 2
 
 
 TURN_AROUND = 4  # octants: the 180-degree turn made when no move is valid

@@ -62,8 +62,3 @@ def bearing_octant(vehicle: tuple[float, float], target: tuple[float, float], he
     if dx == 0 and dy == 0:
         return None
     return (octant(dx, dy) - heading) % 8
-
-
-def angle_octant(angle: float) -> int:
-    """Octant 0..7 (0 = north, clockwise) nearest to a direction angle in radians (y downward)."""
-    return int(round((angle + math.pi / 2) / (math.pi / 4))) % 8

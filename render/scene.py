@@ -37,10 +37,6 @@ class Scene:
     hud: str = ""
     outcome: str | None = None
 
-    def with_hud(self, hud: str) -> Scene:
-        """The same scene with another heads-up line."""
-        return replace(self, hud=hud)
-
 
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     """The scene a fraction ``t`` (0 to 1) of the way from ``a`` to ``b``.
