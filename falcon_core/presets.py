@@ -28,10 +28,16 @@ PRESETS = MappingProxyType(
                 "selection_reward_vigilance": False,
             }
         ),
-        # SPEC section 5's best variant: complement-coded bearing, verification (d = 0.25),
-        # containment gating (c = 0.95), reward vigilance 0.75 and the two-sided window.
+        # SPEC section 5's best variant (complement-coded bearing, verification d = 0.25,
+        # containment gating c = 0.95, reward vigilance 0.75, the two-sided window) with the
+        # reference code's terminal rule: Q := 1 at the target and 0 on a mine. A mine hit is then
+        # a clearly worse target, learned into a specific node, which verification then uses to
+        # reset a general high-Q node proposing the same move. 10 runs x 3000 trials, seed 0:
+        # 98.5% (worst 92.4%) with 44 nodes, against 93.2% (worst 76.8%) and 67 nodes with the
+        # bootstrapped terminal step of SPEC section 2.
         "robust": MappingProxyType(
             {
+                "terminal_rule": "direct",
                 "alpha": (0.1, 0.001, 0.001),
                 "beta": (1.0, 1.0, 1.0),
                 "gamma": (THIRD, THIRD, THIRD),

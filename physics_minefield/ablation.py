@@ -19,6 +19,7 @@ VARIANTS = {
     "+verify d=0": {"preset": "paper", "verify_margin": 0.0},
     "+containment 0.95": {"preset": "paper", "containment": 0.95},
     "+window": {"preset": "paper", "q_window": (-0.10, 0.20)},
+    "+direct terminal Q": {"preset": "paper", "terminal_rule": "direct"},
     "+complement +verify d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
     "+complement +verify +containment, rho3 0.75": {
         "preset": "paper",
@@ -27,10 +28,19 @@ VARIANTS = {
         "containment": 0.95,
         "rho": (0.25, 0.2, 0.75),
     },
-    "robust": {"preset": "robust"},
-    "robust, look-ups without vigilance": {"preset": "robust", "lookup_vigilance": False},
-    "robust, verification without match tracking": {"preset": "robust", "verify_tracking": False},
-    "robust + Q floor 0.2": {"preset": "robust", "selection_q_floor": 0.2},
+    "SPEC 5 best (robust, bootstrapped terminal)": {"preset": "robust", "terminal_rule": "bootstrap"},
+    "SPEC 5 best, look-ups without vigilance": {
+        "preset": "robust",
+        "terminal_rule": "bootstrap",
+        "lookup_vigilance": False,
+    },
+    "SPEC 5 best, verification without match tracking": {
+        "preset": "robust",
+        "terminal_rule": "bootstrap",
+        "verify_tracking": False,
+    },
+    "SPEC 5 best + Q floor 0.2": {"preset": "robust", "terminal_rule": "bootstrap", "selection_q_floor": 0.2},
+    "robust (SPEC 5 best + direct terminal Q)": {"preset": "robust"},
 }
 
 

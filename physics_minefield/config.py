@@ -14,7 +14,7 @@ from typing import Any
 
 from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
-from falcon_core.presets import PRESETS
+from falcon_core.presets import DEFAULT_PRESET, PRESETS
 from physics_minefield.layout import check_field
 from physics_minefield.noise import parse_noise
 
@@ -66,7 +66,7 @@ class ExperimentConfig:
         check_int("seed", self.seed, 0)
         check_int("block", self.block, 1)
         object.__setattr__(self, "params", dict(self.params))
-        check_agent_params(self.agent, self.params)
+        resolved_params(self.agent, self.params, self.env)
 
     def to_dict(self) -> dict:
         """Plain JSON-ready form (the one written to config.json)."""
@@ -78,18 +78,20 @@ class ExperimentConfig:
             "block": self.block,
             "env": dataclasses.asdict(self.env),
             "params": {k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()},
+            "resolved_params": resolved_params(self.agent, self.params, self.env),
         }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ExperimentConfig:
         """Build from the ``to_dict`` / TOML form, refusing unknown keys."""
-        known = {f.name for f in dataclasses.fields(cls)}
+        known = {f.name for f in dataclasses.fields(cls)} | {"resolved_params"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(
                 f"unknown configuration key {unknown[0]!r}: expected one of {', '.join(sorted(known))}"
             )
         values = dict(data)
+        values.pop("resolved_params", None)  # derived from agent, params and env; recomputed
         env = values.pop("env", {})
         if not isinstance(env, Mapping):
             raise ParameterError(f"env={env!r} is not allowed: expected a table of environment settings")
@@ -107,8 +109,8 @@ class ExperimentConfig:
         return dataclasses.replace(self, **changes)
 
 
-def check_agent_params(agent: str, params: Mapping[str, Any]) -> None:
-    """Refuse parameters the chosen agent does not have, or values it does not allow."""
+def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> dict:
+    """Every parameter value the agent will run with (its preset expanded), refusing unknown ones."""
     values = dict(params)
     if agent == "bp":
         known = {f.name for f in dataclasses.fields(BPParameters)}
@@ -117,14 +119,14 @@ def check_agent_params(agent: str, params: Mapping[str, Any]) -> None:
             raise ParameterError(
                 f"unknown parameter {unknown[0]!r} for agent 'bp': expected one of {', '.join(sorted(known))}"
             )
-        BPParameters(**values)
-        return
+        return dataclasses.asdict(BPParameters(**values))
     preset = values.pop("preset", None)
     if preset is None:
-        preset = "robust" if agent == "da" else "reference"
+        steering = env.kind == "continuous" and env.controller == "steering"
+        preset = "continuous" if steering else DEFAULT_PRESET["direct" if agent == "da" else "enumerate"]
     if preset not in PRESETS:
         raise ParameterError(f"preset={preset!r} is not allowed: expected one of {', '.join(map(repr, PRESETS))}")
-    FalconParameters.build(dict(PRESETS[preset]), values)
+    return {"preset": preset, **FalconParameters.build(dict(PRESETS[preset]), values).to_dict()}
 
 
 def load_toml(path: str | Path) -> dict:

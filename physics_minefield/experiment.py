@@ -190,8 +190,12 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     existing = folder / "config.json"
     if existing.exists():
         try:
-            # fill fields added since with today's defaults: a new field at its default changes nothing
-            previous = ExperimentConfig.from_dict(json.loads(existing.read_text())["config"]).to_dict()
+            stored = json.loads(existing.read_text())["config"]
+            # fill fields added since with today's defaults (a new field at its default changes nothing),
+            # but keep the stored resolved parameters: a preset whose values changed is another run
+            previous = ExperimentConfig.from_dict(stored).to_dict()
+            if "resolved_params" in stored:
+                previous["resolved_params"] = stored["resolved_params"]
         except (json.JSONDecodeError, KeyError, TypeError, ParameterError):
             previous = None
         if previous is None or _comparable(previous) != _comparable(config.to_dict()):

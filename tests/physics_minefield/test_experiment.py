@@ -102,6 +102,17 @@ def test_another_configuration_is_refused_unless_forced(tmp_path):
     assert len(read_csv(tmp_path / "trials.csv")) == 20
 
 
+def test_config_records_the_resolved_preset_and_resume_sees_a_changed_one(tmp_path):
+    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    saved = json.loads((tmp_path / "config.json").read_text())
+    resolved = saved["config"]["resolved_params"]
+    assert resolved["preset"] == "robust" and resolved["verify_margin"] == 0.25 and "rho" in resolved
+    resolved["verify_margin"] = 0.5  # as if the preset had other values when these runs were made
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ConfigMismatchError):
+        run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+
+
 def test_results_from_before_a_new_default_field_still_resume(tmp_path):
     run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
     saved = json.loads((tmp_path / "config.json").read_text())
