@@ -91,3 +91,30 @@ def test_reference_learning_choice_leaves_the_reward_out():
     agent._learn(agent.art.code(0, state), np.eye(2)[0], 0.72)  # both resonate; the first by index learns
     np.testing.assert_allclose(agent.art.weights(2)[:2, 0], [0.3, 0.7])  # min(0.3, 0.72) leaves node 0 at 0.3
     np.testing.assert_allclose(agent.art.weights(2)[0, 1], 0.28)
+
+
+def test_verification_with_and_without_match_tracking():
+    """A rejected node with state match 0.95 raises the vigilance past node 2 (match 0.8) only when tracking."""
+    nodes = [([0.6, 0.4, 0.4, 0.5], 0, 0.9), ([0.6, 0.4, 0.4, 0.6], 0, 0.2), ([0.5, 0.3, 0.3, 0.5], 1, 0.6)]
+    picked = {}
+    for tracking in (True, False):
+        agent = TDFalcon(
+            2, n_actions=3, preset="paper", complement_state="all", verify_margin=0.25, verify_tracking=tracking
+        )
+        network(agent, nodes)
+        agent.act(STATE, explore=False)
+        picked[tracking] = agent.last_decision.node
+    assert picked == {True: 1, False: 2}
+
+
+def test_lookups_with_and_without_vigilance():
+    """A look-up winner whose state match (0.5) fails rho 0.9 gives the initial Q only when vigilance is on."""
+    nodes = [([0.3, 0.2, 0.2, 0.3], 0, 0.8)]
+    values = {}
+    for vigilance in (True, False):
+        agent = TDFalcon(
+            2, n_actions=3, preset="paper", complement_state="all", rho=(0.9, 0.2, 0.5), lookup_vigilance=vigilance
+        )
+        network(agent, nodes)
+        values[vigilance] = agent.q_value(STATE, 0)
+    assert values == {True: 0.5, False: 0.8}
