@@ -210,9 +210,9 @@ class FusionART:
         j, overwrite = self.search(coded)
         return self.learn_node(coded, j, overwrite) if learn else j
 
-    def search(self, coded: Sequence[np.ndarray], ok: np.ndarray | None = None) -> tuple[int, bool]:
+    def search(self, coded: Sequence[np.ndarray]) -> tuple[int, bool]:
         """Choice over every channel, vigilance on every channel, match tracking on channel 0."""
-        other_ok = np.ones(self._n + 1, dtype=bool) if ok is None else ok.copy()
+        other_ok = np.ones(self._n + 1, dtype=bool)
         for k in range(1, len(self.channels)):
             other_ok &= self.match(k, coded[k]) >= self.channels[k].rho
         other_ok[self._n] = True

@@ -87,7 +87,8 @@ class TDFalcon(DiscreteAgent):
             perfect_mismatch=p.perfect_mismatch,
         )
         self._coded: dict[bytes, np.ndarray] = {}
-        self._lookups: tuple | None = None  # (state key, network version) -> Q of every action
+        # the last look-ups: ((state bytes, mask bytes, network version), Q per action, actions, winning nodes)
+        self._lookups: tuple | None = None
         self._eye = None if self.continuous else np.eye(self.n_actions)
         self._ones_action = np.ones(2 * self.action_dim) if self.continuous else None
         self._mask_inputs = _MaskInputs()
