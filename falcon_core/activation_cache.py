@@ -5,7 +5,8 @@ max Q(s') and then presented again for the next action; DA's action and reward i
 constants). For each cached input of a channel this keeps, for every node j, the overlap
 |x ^ w_j|, the choice term gamma |x ^ w_j| / (alpha + |w_j|), the match |x ^ w_j| / |x| and
 the containment |x ^ w_j| / |w_j|. Learning changes one node, so one vectorised call over
-the cached inputs patches them all.
+the cached inputs patches them all; ``fill`` and ``patch`` apply the same formulas, so a
+cached value never depends on the order in which inputs and learning came.
 """
 
 from __future__ import annotations
@@ -13,15 +14,36 @@ from __future__ import annotations
 import numpy as np
 
 
+def derived(overlap: np.ndarray, input_norm: object, node_norms: np.ndarray, inv: np.ndarray, gamma: float):
+    """Choice term, match and containment from overlaps (one formula for ``fill`` and ``patch``).
+
+    ``input_norm`` is |x| (one number, or one per overlap). The match of an input with |x| = 0
+    is 1 (nothing to mismatch); the containment of a node with |w| = 0 is 1 (an empty box is
+    treated as containing every input).
+    """
+    term = (overlap * inv) * gamma
+    input_norm = np.broadcast_to(np.asarray(input_norm, dtype=np.float64), overlap.shape)
+    match = np.ones_like(overlap)
+    np.divide(overlap, input_norm, out=match, where=input_norm > 0.0)
+    fit = np.ones_like(overlap)
+    np.divide(overlap, node_norms, out=fit, where=node_norms > 0.0)
+    return term, match, fit
+
+
 class ActivationCache:
-    """Activations of up to ``slots`` inputs of one channel, stacked so one call patches them all."""
+    """Activations of up to ``slots`` inputs of one channel, stacked so one call patches them all.
+
+    ``version`` is the network version the entries were computed for; the network clears
+    the cache when it changed by other means than ``patch``.
+    """
 
     def __init__(self, dim: int, gamma: float, slots: int, capacity: int) -> None:
         self.gamma = gamma
         self.keys: list[bytes | None] = [None] * slots
         self.inputs = np.zeros((slots, dim))
-        self.inverse_input_norms = np.ones(slots)  # 1 / |x| (1 where |x| = 0, whose match is 1)
+        self.input_norms = np.zeros(slots)  # |x| of each cached input
         self.used = 0  # slots filled so far
+        self.version = 0
         self.overlap = np.zeros((slots, capacity))
         self.term = np.zeros((slots, capacity))
         self.match = np.zeros((slots, capacity))
@@ -42,31 +64,28 @@ class ActivationCache:
         n = weights.shape[0]
         self.keys[slot] = key
         self.inputs[slot] = x
-        norm = float(x.sum())
-        self.inverse_input_norms[slot] = 1.0 / norm if norm > 0.0 else 1.0
+        self.input_norms[slot] = norm = float(x.sum())
         self.used = min(self.used + 1, len(self.keys))
-        overlap = self.overlap[slot, :n]
-        np.minimum(weights, x).sum(axis=1, out=overlap)
-        np.multiply(overlap, inv, out=self.term[slot, :n])
-        self.term[slot, :n] *= self.gamma
-        if norm > 0.0:
-            np.divide(overlap, norm, out=self.match[slot, :n])
-        else:
-            self.match[slot, :n] = 1.0
-        np.divide(overlap, np.maximum(norms, 1e-300), out=self.fit[slot, :n])
+        overlap = np.minimum(weights, x).sum(axis=1)
+        self.overlap[slot, :n] = overlap
+        term, match, fit = derived(overlap, norm, norms, inv, self.gamma)
+        self.term[slot, :n] = term
+        self.match[slot, :n] = match
         self.match[slot, n - 1] = 1.0  # the uncommitted node matches everything
+        self.fit[slot, :n] = fit
         return slot
 
     def patch(self, j: int, row: np.ndarray, norm: float, inv: float, uncommitted: bool) -> None:
         """Recompute node ``j``'s entries in every slot after its weights became ``row``."""
-        if not self.used:
-            return
         used = self.used
+        if not used:
+            return
         overlap = np.minimum(self.inputs[:used], row).sum(axis=1)
+        term, match, fit = derived(overlap, self.input_norms[:used], np.full(used, norm), np.full(used, inv), self.gamma)
         self.overlap[:used, j] = overlap
-        self.term[:used, j] = overlap * (self.gamma * inv)
-        self.match[:used, j] = 1.0 if uncommitted else overlap * self.inverse_input_norms[:used]
-        self.fit[:used, j] = overlap * (1.0 / norm) if norm > 0 else 1.0
+        self.term[:used, j] = term
+        self.match[:used, j] = 1.0 if uncommitted else match
+        self.fit[:used, j] = fit
 
     def grow(self, capacity: int) -> None:
         """Make room for ``capacity`` nodes."""

@@ -9,7 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
+from falcon_core.backend import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector, fail
+from falcon_core.fusion_art import _unit_values
 from falcon_core.io import load_archive, save_archive
 
 
@@ -47,7 +49,9 @@ class BPQLearner(DiscreteAgent):
     The same verbs as ``TDFalcon``; ``n_nodes`` is the number of hidden units.
     """
 
-    def __init__(self, state_dim: int, n_actions: int, seed: int | None = None, **parameters: object) -> None:
+    def __init__(
+        self, state_dim: int, n_actions: int, seed: int | None = None, backend: str = "auto", **parameters: object
+    ) -> None:
         self.state_dim = check_int("state_dim", state_dim, 1)
         self.n_actions = check_int("n_actions", n_actions, 1)
         known = {f.name for f in dataclasses.fields(BPParameters)}
@@ -63,15 +67,38 @@ class BPQLearner(DiscreteAgent):
         self.w2 = self.rng.uniform(-r, r, p.hidden + 1)
         self._dw1 = np.zeros_like(self.w1)
         self._dw2 = np.zeros_like(self.w2)
-        self._eye = np.eye(self.n_actions)
+        self.backend = resolve_backend(backend)
+        self._kernel = None
+        if self.backend == "compiled":
+            self._kernel = new_kernel("BPKernel", self.state_dim, self.n_actions, dataclasses.asdict(p))
+        self._bind()
 
     @property
     def n_nodes(self) -> int:
         """Hidden units of the network."""
         return self.params.hidden
 
+    @property
+    def last_decision(self) -> Decision:
+        """What the last ``act`` did: no node (a network has none), its Q, whether it explored."""
+        if self._kernel is None:
+            return self._decision
+        q = self._kernel.last_q
+        return Decision(None, None, True) if q != q else Decision(None, q, False)
+
+    @last_decision.setter
+    def last_decision(self, decision: Decision) -> None:
+        self._decision = decision
+
     def act(self, state: object, mask: object = None, explore: bool = True) -> int:
         """Epsilon-greedy over the valid actions, greedy on the network's Q values."""
+        if self._kernel is not None:
+            action = self._kernel.act(state, mask, self.rng, explore, self.exploration.value)
+            if action is None:  # not in the kernel's form: check (raising if invalid) and convert
+                state, mask = self._state(state, "state"), self._mask(mask, "mask")
+                action = self._kernel.act(np.ascontiguousarray(state, dtype=np.float64), mask, self.rng, explore,
+                                          self.exploration.value)
+            return action
         s = self._state(state, "state")
         valid = self._mask(mask, "mask")
         actions = np.flatnonzero(valid)
@@ -95,46 +122,86 @@ class BPQLearner(DiscreteAgent):
     ) -> float:
         """One online backprop step toward the TD target; returns that target."""
         p = self.params
+        action = self._checked_action(action)
+        reward = float(reward)
+        if self._kernel is not None:
+            target = self._kernel.learn(state, action, reward, next_state, bool(done), next_mask)
+            if target != target:  # not in the kernel's form: check (raising if invalid) and convert
+                if not np.isfinite(reward):
+                    raise fail("reward", reward, "a finite number")
+                s = np.ascontiguousarray(self._state(state, "state"), dtype=np.float64)
+                if not done:
+                    next_state = np.ascontiguousarray(self._state(next_state, "next_state"), dtype=np.float64)
+                    next_mask = self._mask(next_mask, "next_mask")
+                target = self._kernel.learn(s, action, reward, next_state, bool(done), next_mask)
+            return target
         s = self._state(state, "state")
-        if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= action < self.n_actions:
-            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        if not np.isfinite(reward):
+            raise fail("reward", reward, "a finite number")
         if done:
-            future = float(reward) if p.terminal_value == "reward" else 0.0
+            future = reward if p.terminal_value == "reward" else 0.0
         else:
             s2 = self._state(next_state, "next_state")
             future = float(self._forward(s2, np.flatnonzero(self._mask(next_mask, "next_mask")))[0].max())
-        q, hidden, x = self._forward(s, np.array([action]))
-        q = float(q[0])
-        td = float(reward) + p.discount * future - q
+        out, hidden = self._forward(s, self._action_index[action])
+        q = float(out[0])
+        td = reward + p.discount * future - q
         target = q + p.learning_rate * td * (1.0 - q) if p.bounded else q + p.learning_rate * td
         target = min(1.0, max(0.0, target))
-        delta_out = (target - q) * q * (1.0 - q)
-        h = np.append(hidden[0], 1.0)
-        delta_hidden = delta_out * self.w2[:-1] * hidden[0] * (1.0 - hidden[0])
-        self._dw2 = p.bp_rate * delta_out * h + p.momentum * self._dw2
-        self._dw1 = p.bp_rate * np.outer(x[0], delta_hidden) + p.momentum * self._dw1
+        # online backprop of the squared error at the output, with momentum; only the rows of the
+        # inputs that are not zero (the state, the action taken and the bias) get a gradient
+        step = p.bp_rate * (target - q) * q * (1.0 - q)
+        h = hidden[0]
+        grad_hidden = (step * self._v) * h * (1.0 - h)
+        self._dw2 *= p.momentum
+        self._dw2[:-1] += step * h
+        self._dw2[-1] += step
+        self._dw1 *= p.momentum
+        self._dw1[: self.state_dim] += np.multiply.outer(s, grad_hidden)
+        self._dw1[self.state_dim + action] += grad_hidden
+        self._dw1[-1] += grad_hidden
         self.w2 += self._dw2
         self.w1 += self._dw1
         return target
 
     def q_value(self, state: object, action: int) -> float:
         """The network's Q(state, action)."""
-        return float(self._forward(self._state(state, "state"), np.array([int(action)]))[0][0])
+        action = self._checked_action(action)
+        if self._kernel is not None:
+            return self._kernel.q_value(np.ascontiguousarray(self._state(state, "state"), dtype=np.float64), action)
+        return float(self._forward(self._state(state, "state"), self._action_index[action])[0][0])
 
-    def _forward(self, s: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        x = np.empty((actions.size, self.state_dim + self.n_actions + 1))
-        x[:, : self.state_dim] = s
-        x[:, self.state_dim : -1] = self._eye[actions]
-        x[:, -1] = 1.0
-        hidden = 1.0 / (1.0 + np.exp(-(x @ self.w1)))
-        out = 1.0 / (1.0 + np.exp(-(hidden @ self.w2[:-1] + self.w2[-1])))
-        return out, hidden, x
+    def _forward(self, s: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Q and hidden activations of (s, onehot(a)) for each action: the state's share computed once."""
+        w1 = self.w1
+        pre = w1[self.state_dim + actions]
+        pre += s @ self._w_state + self._bias
+        hidden = 1.0 / (1.0 + np.exp(-pre))
+        out = 1.0 / (1.0 + np.exp(-(hidden @ self._v + self.w2[-1])))
+        return out, hidden
 
     def _state(self, state: object, name: str) -> np.ndarray:
-        s = np.asarray(state, dtype=np.float64)
-        if s.shape != (self.state_dim,) or not (s.min() >= 0.0 and s.max() <= 1.0):
+        s = state if isinstance(state, np.ndarray) else np.asarray(state, dtype=np.float64)
+        values = s.tolist() if s.ndim == 1 else None
+        if values is None or len(values) != self.state_dim or not _unit_values(values):
             s = check_unit_vector(name, state, self.state_dim)
         return s
+
+    def _checked_action(self, action: object) -> int:
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        if not 0 <= action < self.n_actions:
+            raise fail("action", action, f"an integer in [0, {self.n_actions - 1}]")
+        return int(action)
+
+    def _bind(self) -> None:
+        """Named views into the weights (updated in place by learning), and the kernel bound to them."""
+        if self._kernel is not None:
+            self._kernel.bind(self.w1, self.w2, self._dw1, self._dw2)
+        self._w_state = self.w1[: self.state_dim]  # input-to-hidden weights of the state inputs
+        self._bias = self.w1[-1]  # hidden biases
+        self._v = self.w2[:-1]  # hidden-to-output weights
+        self._action_index = [np.array([a]) for a in range(self.n_actions)]
 
     def save(self, path: str | os.PathLike) -> None:
         """Save weights, momentum terms, random state and schedule to a ``.npz`` file."""
@@ -157,6 +224,7 @@ class BPQLearner(DiscreteAgent):
         agent = cls(header["state_dim"], header["n_actions"], seed=header["seed"], **header["parameters"])
         agent.w1, agent.w2 = arrays["w1"].copy(), arrays["w2"].copy()
         agent._dw1, agent._dw2 = arrays["dw1"].copy(), arrays["dw2"].copy()
+        agent._bind()
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
         return agent

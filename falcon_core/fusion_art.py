@@ -112,7 +112,6 @@ class FusionART:
         self._w = [np.ones((self._capacity, c.field_dim)) for c in self.channels]
         self._norm = [np.full(self._capacity, float(c.field_dim)) for c in self.channels]
         self._inv = [1.0 / (c.alpha + n) for c, n in zip(self.channels, self._norm)]
-        self._scaled = [c.gamma * w * inv[:, None] for c, w, inv in zip(self.channels, self._w, self._inv)]
         self._cache = [ActivationCache(c.field_dim, c.gamma, _CACHE_SLOTS, self._capacity) for c in self.channels]
         self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.version = 0  # incremented by every change of the weights
@@ -141,15 +140,41 @@ class FusionART:
         """Read-only view of 1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
         return self._views[k][2]
 
-    def scaled_weights(self, k: int) -> np.ndarray:
-        """Read-only view of gamma_k w_j^k / (alpha_k + |w_j^k|): the choice term of a one-hot input is a column."""
-        return self._views[k][3]
+    def one_hot_term(self, k: int, i: int) -> np.ndarray:
+        """Channel k's choice term of the one-hot input e_i for every node: gamma_k w_j^k[i] / (alpha_k + |w_j^k|)."""
+        return (self._w[k][: self._n + 1, i] * self._inv[k][: self._n + 1]) * self.channels[k].gamma
+
+    @property
+    def capacity(self) -> int:
+        """Rows allocated per channel (committed nodes, the uncommitted node and free rows)."""
+        return self._capacity
+
+    def storage(self) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+        """The writable arrays behind the network (weights, norms, inverse denominators; all rows).
+
+        For a compiled kernel that learns in place; it must call ``committed`` after a commit and
+        bump ``version`` after every change.
+        """
+        return self._w, self._norm, self._inv
+
+    def reserve(self, rows: int) -> bool:
+        """Make room for ``rows`` rows in every channel; True when the arrays were reallocated."""
+        grown = False
+        while self._capacity < rows:
+            self._grow()
+            grown = True
+        return grown
+
+    def committed(self, n: int) -> None:
+        """Record that storage written in place now holds ``n`` committed nodes."""
+        self._n = n
+        self._make_views()
 
     def _make_views(self) -> None:
         views = []
         for k in range(len(self.channels)):
             n = self._n + 1
-            group = (self._w[k][:n], self._norm[k][:n], self._inv[k][:n], self._scaled[k][:n])
+            group = (self._w[k][:n], self._norm[k][:n], self._inv[k][:n])
             for view in group:
                 view.flags.writeable = False
             views.append(group)
@@ -169,6 +194,9 @@ class FusionART:
     def activation(self, k: int, coded: np.ndarray) -> Activation:
         """Every node's overlap, choice term, match and containment for a coded input (cached)."""
         cache = self._cache[k]
+        if cache.version != self.version:
+            cache.clear()
+            cache.version = self.version
         key = coded.tobytes()
         slot = cache.find(key)
         if slot < 0:
@@ -223,6 +251,9 @@ class FusionART:
     # ----------------------------------------------------------------- learning
     def learn_node(self, coded: Sequence[np.ndarray], j: int, overwrite: bool = False) -> int:
         """Learn the coded input into node ``j`` (eq 4); committing the uncommitted node grows the net."""
+        for cache in self._cache:
+            if cache.version != self.version:
+                cache.clear()
         if j == self._n:
             for k in range(len(self.channels)):
                 self._w[k][j] = coded[k]
@@ -234,7 +265,7 @@ class FusionART:
             self._make_views()
             self._refresh(j)
             self._refresh(self._n)
-            self.version += 1
+            self._bump()
             return j
         for k, channel in enumerate(self.channels):
             row = self._w[k][j]
@@ -245,7 +276,7 @@ class FusionART:
             elif channel.beta > 0.0:
                 row[:] = (1.0 - channel.beta) * row + channel.beta * np.minimum(row, coded[k])
         self._refresh(j)
-        self.version += 1
+        self._bump()
         return j
 
     def set_weights(self, weights: Sequence[np.ndarray]) -> None:
@@ -269,7 +300,6 @@ class FusionART:
             norm = self._w[k][: n + 1].sum(axis=1)
             self._norm[k][: n + 1] = norm
             self._inv[k][: n + 1] = 1.0 / (c.alpha + norm)
-            self._scaled[k][: n + 1] = c.gamma * self._w[k][: n + 1] * self._inv[k][: n + 1, None]
         self._make_views()
         self.version += 1
 
@@ -283,10 +313,9 @@ class FusionART:
             norm = np.full(self._capacity, float(c.field_dim))
             norm[:old] = self._norm[k][:old]
             self._norm[k] = norm
-            self._inv[k] = 1.0 / (c.alpha + norm)
-            scaled = c.gamma * w * self._inv[k][:, None]
-            scaled[:old] = self._scaled[k]
-            self._scaled[k] = scaled
+            inv = 1.0 / (c.alpha + norm)
+            inv[:old] = self._inv[k][:old]
+            self._inv[k] = inv
             self._cache[k].grow(self._capacity)
 
     def _refresh(self, j: int) -> None:
@@ -297,8 +326,13 @@ class FusionART:
             inv = 1.0 / (channel.alpha + norm)
             self._norm[k][j] = norm
             self._inv[k][j] = inv
-            np.multiply(row, channel.gamma * inv, out=self._scaled[k][j])
             self._cache[k].patch(j, row, norm, inv, j == self._n)
+
+    def _bump(self) -> None:
+        """A change made through ``learn_node``: the patched caches stay valid for the new version."""
+        self.version += 1
+        for cache in self._cache:
+            cache.version = self.version
 
 
 class Activation(NamedTuple):

@@ -12,6 +12,7 @@ import os
 import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
+from falcon_core.backend import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
 from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
@@ -20,7 +21,7 @@ from falcon_core.presets import DEFAULT_PRESET, PRESETS
 
 STATE, ACTION, REWARD = 0, 1, 2
 _GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest reward
-_ANY_REWARD = np.array([1.0, 1.0])  # x3 of a Q look-up: reward left open
+ENUMERATIONS = ("shared", "literal")
 
 
 class TDFalcon(DiscreteAgent):
@@ -31,6 +32,12 @@ class TDFalcon(DiscreteAgent):
     ``action_dim`` for continuous action vectors in [0, 1] (DA only). ``preset`` names a
     parameter set of ``falcon_core.presets`` (default: "robust" for DA, "reference" for AE);
     keyword parameters override it.
+
+    ``backend`` chooses the implementation of the per-step path: "auto" (the compiled kernel
+    when it is built, else NumPy with a warning), "compiled" or "numpy"; both make the same
+    decisions. ``enumeration`` (AE with the compiled backend) is "shared" (the state's share
+    of the choice computed once for all actions) or "literal" (one full search per action, as
+    the original method is timed); both give the same results, at different cost.
     """
 
     def __init__(
@@ -41,6 +48,8 @@ class TDFalcon(DiscreteAgent):
         selection: str = "direct",
         seed: int | None = None,
         preset: str | None = None,
+        backend: str = "auto",
+        enumeration: str = "shared",
         **parameters: object,
     ) -> None:
         self.state_dim = check_int("state_dim", state_dim, 1)
@@ -92,6 +101,26 @@ class TDFalcon(DiscreteAgent):
         self._eye = None if self.continuous else np.eye(self.n_actions)
         self._ones_action = np.ones(2 * self.action_dim) if self.continuous else None
         self._mask_inputs = _MaskInputs()
+        self.backend = resolve_backend(backend)
+        self.enumeration = str(check_choice("enumeration", enumeration, ENUMERATIONS))
+        if self.enumeration == "literal" and (self.selection != "enumerate" or self.backend != "compiled"):
+            raise ParameterError(
+                f"enumeration='literal' is not allowed with selection={self.selection!r} and backend="
+                f"{self.backend!r}: it times action enumeration in the compiled kernel only"
+            )
+        self._kernel = None
+        self._kernel_version = -1
+        if self.backend == "compiled":
+            self._kernel = new_kernel(
+                "Kernel",
+                self.state_dim,
+                self.art.channels[STATE].indices,
+                self.n_actions or 0,
+                self.action_dim or 0,
+                p.to_dict(),
+                self.selection == "direct",
+            )
+            self._kernel.literal = self.enumeration == "literal"
 
     # ----------------------------------------------------------------- the public verbs
     @property
@@ -99,11 +128,26 @@ class TDFalcon(DiscreteAgent):
         """Committed nodes of the network."""
         return self.art.n_nodes
 
+    @property
+    def last_decision(self) -> Decision:
+        """What the last ``act`` did: the winning node (None if random), its Q, whether it explored."""
+        k = self._kernel
+        if k is None:
+            return self._decision
+        node, q = k.last_node, k.last_q
+        return Decision(None if node < 0 else node, None if q != q else q, k.last_explored)
+
+    @last_decision.setter
+    def last_decision(self, decision: Decision) -> None:
+        self._decision = decision
+
     def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
         """Choose an action for ``state``: random with probability epsilon if ``explore``, else greedy.
 
         ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited.
         """
+        if self._kernel is not None:
+            return self._act_compiled(state, mask, explore)
         x1 = self._code_state(state, "state")
         if self.continuous:
             if explore and self.rng.random() < self.exploration.value:
@@ -138,6 +182,8 @@ class TDFalcon(DiscreteAgent):
         At a terminal step (``done``) max Q(s') is the reward itself under
         ``terminal_value="reward"`` (1 on reaching the goal), else 0. SARSA needs ``next_action``.
         """
+        if self._kernel is not None:
+            return self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
         p = self.params
         x1 = self._code_state(state, "state")
         x2 = self._code_action(action)
@@ -167,6 +213,12 @@ class TDFalcon(DiscreteAgent):
 
     def q_value(self, state: object, action: object) -> float:
         """Q(state, action) read from the resonating node (``initial_q`` when none is known)."""
+        if self._kernel is not None:
+            self._sync_kernel()
+            q = self._kernel.q_value(state, action)
+            if q != q:
+                q = self._kernel.q_value(self._checked_state(state, "state"), self._checked_action(action))
+            return q
         return self._q_coded(self._code_state(state, "state"), self._code_action(action))
 
     # ----------------------------------------------------------------- direct code access
@@ -238,7 +290,7 @@ class TDFalcon(DiscreteAgent):
         art, p = self.art, self.params
         n = art.uncommitted
         state = art.activation(STATE, x1)
-        choice = art.scaled_weights(ACTION)[:, actions]
+        choice = (art.weights(ACTION)[:, actions] * art.inverse_denominator(ACTION)[:, None]) * p.gamma[ACTION]
         choice += state.term[:, None]
         nodes = np.argmax(choice, axis=0)
         if p.lookup_vigilance:
@@ -297,11 +349,11 @@ class TDFalcon(DiscreteAgent):
         else:
             a = int(np.argmax(x2))
             m2 = art.weights(ACTION)[:, a]
-            choice = state.term + art.scaled_weights(ACTION)[:, a]
+            choice = state.term + art.one_hot_term(ACTION, a)
         w3 = art.weights(REWARD)
         o3 = np.minimum(w3[:, 0], q_new) + np.minimum(w3[:, 1], 1.0 - q_new)
         if p.learn_reward_choice:
-            choice += (p.gamma[REWARD] * o3) * art.inverse_denominator(REWARD)
+            choice += (o3 * art.inverse_denominator(REWARD)) * p.gamma[REWARD]
         ok = (m2 >= p.rho[ACTION]) & (o3 >= p.rho[REWARD])
         if p.q_window is not None:
             gap = q_new - self._readout()
@@ -309,6 +361,70 @@ class TDFalcon(DiscreteAgent):
         ok[n] = True
         j, overwrite = first_resonant(choice, state.match, ok, p.rho[STATE], p.perfect_mismatch)
         return art.learn_node((x1, x2, x3), j, overwrite)
+
+    # ----------------------------------------------------------------- the compiled backend
+    def _sync_kernel(self) -> None:
+        """Rebind the kernel when the network changed outside it (growth, set_weights, direct use)."""
+        art = self.art
+        if art.version != self._kernel_version:
+            weights, norms, inverses = art.storage()
+            self._kernel.bind(list(weights), list(norms), list(inverses), art.n_nodes)
+            self._kernel_version = art.version
+
+    def _act_compiled(self, state: object, mask: object, explore: bool) -> int | np.ndarray:
+        self._sync_kernel()
+        kernel = self._kernel
+        action = kernel.act(state, mask, self.rng, explore, self.exploration.value)
+        if action is None:  # an input not in the kernel's form: check it (raising if it is invalid), convert
+            state = self._checked_state(state, "state")
+            mask = None if self.continuous else self._mask(mask, "mask")
+            action = kernel.act(state, mask, self.rng, explore, self.exploration.value)
+        return action
+
+    def _learn_compiled(
+        self,
+        state: object,
+        action: object,
+        reward: float,
+        next_state: object,
+        done: bool,
+        next_mask: object,
+        next_action: object,
+    ) -> float:
+        art, kernel = self.art, self._kernel
+        if art.reserve(art.n_nodes + 2):  # a commit writes the next uncommitted row
+            self._kernel_version = -1  # new arrays: bind them
+        self._sync_kernel()
+        reward = float(reward)
+        done = bool(done)
+        q_new = kernel.learn(state, action, reward, next_state, done, next_mask, next_action)
+        if q_new != q_new:  # an input not in the kernel's form: check it (raising if it is invalid), convert
+            state = self._checked_state(state, "state")
+            action = self._checked_action(action)
+            if not np.isfinite(reward):
+                raise fail("reward", reward, "a finite number")
+            if not done:
+                next_state = self._checked_state(next_state, "next_state")
+                if self.params.td_rule == "sarsa":
+                    if next_action is None:
+                        raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
+                    next_action = self._checked_action(next_action)
+                elif not self.continuous:
+                    next_mask = self._mask(next_mask, "next_mask")
+            q_new = kernel.learn(state, action, reward, next_state, done, next_mask, next_action)
+        if kernel.n != art.n_nodes:
+            art.committed(kernel.n)
+        art.version += 1
+        self._kernel_version = art.version
+        return q_new
+
+    def _checked_state(self, state: object, name: str) -> np.ndarray:
+        """The raw state as a contiguous float64 vector, or the error that names what is wrong."""
+        return np.ascontiguousarray(self.art.code(STATE, state, name)[: self.state_dim])
+
+    def _checked_action(self, action: object) -> int | np.ndarray:
+        coded = self._code_action(action)
+        return np.ascontiguousarray(coded[: self.action_dim]) if self.continuous else int(action)
 
     # ----------------------------------------------------------------- helpers
     def _code_state(self, state: object, name: str) -> np.ndarray:

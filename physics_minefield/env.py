@@ -11,11 +11,12 @@ import numpy as np
 from falcon_core.errors import check_choice
 from physics_minefield.base import MinefieldBase
 from physics_minefield.layout import HEADING_STEPS, chebyshev
-from physics_minefield.motion import TURN_AROUND, destination, valid_moves
+from physics_minefield.motion import TURN_AROUND, destination, discrete_action, valid_moves
 from physics_minefield.noise import noisy_distances, noisy_octant
 from physics_minefield.sensors import ONE_HOT_BEARINGS, SONAR_OFFSETS, bearing_octant, sonar_distances, sonar_readings
 
 OBS_SONAR, OBS_BEARING = 5, 8
+SONAR_DIRECTIONS = tuple(tuple(HEADING_STEPS[(h + turn) % 8] for turn in SONAR_OFFSETS) for h in range(8))
 
 
 class MinefieldEnv(MinefieldBase):
@@ -103,14 +104,13 @@ class MinefieldEnv(MinefieldBase):
         self._sonar_range = 2.0 * size  # moves: every ray meets a wall well within this
         self.cell = (0, 0)
         self.heading = 0
+        self._masks: dict[tuple[tuple[int, int], int], np.ndarray] = {}  # valid moves per (cell, heading)
 
     def _start(self) -> None:
         self.cell, self.heading = self.layout.vehicle, self.layout.heading
 
     def _carry_out(self, action: Any) -> None:
-        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < 5:
-            raise ValueError(f"action={action!r} is not allowed: expected an integer in [0, 4]")
-        action = int(action)
+        action = discrete_action(action, 5)
         if self._mask[action]:
             self.cell, self.heading = destination(self.cell, self.heading, action)
             self.world.sweep_move(self.cell)
@@ -124,13 +124,18 @@ class MinefieldEnv(MinefieldBase):
         return float(chebyshev(self.cell, self.layout.target))
 
     def _valid_moves(self) -> np.ndarray:
-        return valid_moves(self.cell, self.heading, self.size)
+        key = (self.cell, self.heading)
+        mask = self._masks.get(key)
+        if mask is None:
+            mask = self._masks[key] = valid_moves(self.cell, self.heading, self.size)
+            mask.flags.writeable = False
+        return mask
 
     def _turn_around(self) -> None:
         self.heading = (self.heading + TURN_AROUND) % 8
 
     def _sense(self) -> None:
-        directions = [HEADING_STEPS[(self.heading + turn) % 8] for turn in SONAR_OFFSETS]
+        directions = SONAR_DIRECTIONS[self.heading]
         distances, self._sonar_ends = sonar_distances(self.world, self.world.position, directions, self._sonar_range)
         relative = bearing_octant(self.cell, self.layout.target, self.heading)
         if self.noise:

@@ -22,6 +22,18 @@ class Move(IntEnum):
 TURN_AROUND = 4  # octants: the 180-degree turn made when no move is valid
 
 
+def discrete_action(action: object, n: int) -> int:
+    """An action as clients send it (int, NumPy integer, 0-d integer array) as an int in [0, n - 1]."""
+    if isinstance(action, np.ndarray) and action.ndim == 0 and action.dtype.kind in "iu":
+        action = action.item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < n:
+        raise ValueError(
+            f"action={action!r} is not allowed: expected an integer in [0, {n - 1}] "
+            "(a Python int, a NumPy integer or a 0-d integer array)"
+        )
+    return int(action)
+
+
 def move_heading(heading: int, move: int) -> int:
     """The new absolute heading after ``move``."""
     return (heading + int(move) - 2) % 8

@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 
 from physics_minefield.layout import octant
-from physics_minefield.world import MinefieldWorld
+from physics_minefield.world import MINES_ONLY, MinefieldWorld
 
 SONAR_OFFSETS = (-2, -1, 0, 1, 2)  # sonar directions in octants relative to the heading (-90 .. +90 degrees)
 _ROUNDING_GUARD = 1e-9  # keeps a distance that is an exact integer from rounding up
@@ -33,6 +33,7 @@ def sonar_distances(
     """
     x, y = position
     high = world.size - 0.5
+    query = world.space.segment_query_first
     distances, ends = [], []
     for dx, dy in directions:
         reach = max_range
@@ -40,10 +41,11 @@ def sonar_distances(
             reach = min(reach, ((high if dx > 0 else -0.5) - x) / dx)
         if dy:
             reach = min(reach, ((high if dy > 0 else -0.5) - y) / dy)
-        reach = max(reach, 0.0)
-        alpha = world.ray((x, y), (x + dx * reach, y + dy * reach))
-        if alpha is not None:
-            reach *= alpha
+        if reach < 0.0:
+            reach = 0.0
+        hit = query(position, (x + dx * reach, y + dy * reach), 0.0, MINES_ONLY)
+        if hit is not None:
+            reach *= hit.alpha
         distances.append(reach)
         ends.append((x + dx * reach, y + dy * reach))
     return distances, ends

@@ -47,6 +47,7 @@ class MinefieldWorld:
         self.space.add(self.body, self.vehicle)
         self._mines: list[pymunk.Circle] = []
         self.contacts: list[int] = []
+        self._position = (0.0, 0.0)  # the vehicle's centre, kept here so reading it costs no pymunk call
         self.space.on_collision(VEHICLE, MINE, begin=self._on_contact)
         self.space.on_collision(VEHICLE, WALL, begin=self._on_contact)
 
@@ -82,6 +83,7 @@ class MinefieldWorld:
     def place(self, position: tuple[float, float]) -> None:
         """Put the vehicle at ``position`` at rest, with no contacts pending."""
         self.body.position = position
+        self._position = (float(position[0]), float(position[1]))
         self.body.velocity = (0.0, 0.0)
         self.body.angular_velocity = 0.0
         self.space.reindex_shapes_for_body(self.body)
@@ -94,9 +96,9 @@ class MinefieldWorld:
         Returns the first contact point of the vehicle's centre, or None if the path is free.
         The contact itself is reported by pymunk's callback during the step.
         """
-        x0, y0 = self.body.position
+        x0, y0 = self._position
         x1, y1 = float(destination[0]), float(destination[1])
-        hit = self.space.segment_query_first((x0, y0), (x1, y1), self.vehicle_radius, MINES_ONLY)
+        hit = self.space.segment_query_first(self._position, (x1, y1), self.vehicle_radius, MINES_ONLY)
         contact = None
         if hit is not None:
             length = math.hypot(x1 - x0, y1 - y0)
@@ -106,7 +108,8 @@ class MinefieldWorld:
         self.body.velocity = ((x1 - x0) / duration, (y1 - y0) / duration)
         self.space.step(duration)
         self.body.velocity = (0.0, 0.0)
-        self.body.position = (x1, y1)
+        self._position = (x1, y1)
+        self.body.position = self._position
         self.space.reindex_shapes_for_body(self.body)
         return contact
 
@@ -114,17 +117,13 @@ class MinefieldWorld:
         """Drive the vehicle at ``velocity`` (cells/s) for one physics step of ``duration`` seconds."""
         self.body.velocity = velocity
         self.space.step(duration)
-
-    def ray(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
-        """Fraction of the segment start->end at which it first meets a mine, or None."""
-        hit = self.space.segment_query_first(start, end, 0.0, MINES_ONLY)
-        return None if hit is None else hit.alpha
+        p = self.body.position
+        self._position = (float(p.x), float(p.y))
 
     @property
     def position(self) -> tuple[float, float]:
         """The vehicle's centre in cells."""
-        p = self.body.position
-        return (float(p.x), float(p.y))
+        return self._position
 
     def mine_positions(self) -> list[tuple[float, float]]:
         """Centres of the mines now in the space."""

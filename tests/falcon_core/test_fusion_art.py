@@ -141,5 +141,5 @@ def test_growth_past_the_initial_capacity_keeps_caches_right():
     np.testing.assert_allclose(activation.overlap, fresh)
     np.testing.assert_allclose(activation.match[:-1], fresh[:-1] / probe.sum())
     np.testing.assert_allclose(activation.fit, fresh / art.norms(0))
-    np.testing.assert_allclose(art.scaled_weights(0), art.weights(0) / (0.1 + art.norms(0))[:, None])
+    np.testing.assert_allclose(art.one_hot_term(0, 1), art.weights(0)[:, 1] / (0.1 + art.norms(0)))
     np.testing.assert_allclose(art.norms(0), art.weights(0).sum(axis=1))

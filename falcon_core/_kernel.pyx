@@ -1,0 +1,1014 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""The compiled per-step path of TD-FALCON: one call per ``act`` and one per ``learn``.
+
+It works on the weight, norm and inverse-denominator arrays that ``FusionART`` owns (bound
+by ``bind`` after every growth) and reproduces the NumPy backend's arithmetic operation for
+operation (sums in NumPy's pairwise order, the same products in the same order), so both
+backends make the same decisions. Random draws go through the agent's ``numpy`` Generator.
+"""
+
+import numpy as np
+
+cimport numpy as cnp
+from libc.math cimport INFINITY, isfinite
+from libc.string cimport memcmp, memcpy
+
+cnp.import_array()
+
+cdef enum:
+    SLOTS = 4  # cached inputs per channel: current and next state, the constant inputs
+    PW_BLOCK = 128  # NumPy's pairwise-summation block
+
+cdef double TRACKING_STEP = 0.001  # match tracking: vigilance rises to the failed match + this
+
+
+# --------------------------------------------------------------------- NumPy's summation order
+cdef inline double _min(double a, double b) noexcept nogil:
+    return a if a < b else b
+
+
+cdef double pairwise_sum(const double* a, Py_ssize_t n) noexcept nogil:
+    """Sum of a[0:n] in the order of NumPy's pairwise summation (eight accumulators a block)."""
+    cdef double r0, r1, r2, r3, r4, r5, r6, r7, res
+    cdef Py_ssize_t i, half
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    if n <= PW_BLOCK:
+        r0 = a[0]; r1 = a[1]; r2 = a[2]; r3 = a[3]
+        r4 = a[4]; r5 = a[5]; r6 = a[6]; r7 = a[7]
+        i = 8
+        while i < n - (n % 8):
+            r0 += a[i]; r1 += a[i + 1]; r2 += a[i + 2]; r3 += a[i + 3]
+            r4 += a[i + 4]; r5 += a[i + 5]; r6 += a[i + 6]; r7 += a[i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[i]
+            i += 1
+        return res
+    half = n // 2
+    half -= half % 8
+    return pairwise_sum(a, half) + pairwise_sum(a + half, n - half)
+
+
+cdef double overlap(const double* x, const double* w, Py_ssize_t n) noexcept nogil:
+    """|x ^ w| = sum of min(x_i, w_i), in NumPy's pairwise order."""
+    cdef double r0, r1, r2, r3, r4, r5, r6, r7, res
+    cdef Py_ssize_t i, half
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += _min(w[i], x[i])
+        return res
+    if n <= PW_BLOCK:
+        r0 = _min(w[0], x[0]); r1 = _min(w[1], x[1]); r2 = _min(w[2], x[2]); r3 = _min(w[3], x[3])
+        r4 = _min(w[4], x[4]); r5 = _min(w[5], x[5]); r6 = _min(w[6], x[6]); r7 = _min(w[7], x[7])
+        i = 8
+        while i < n - (n % 8):
+            r0 += _min(w[i], x[i]); r1 += _min(w[i + 1], x[i + 1])
+            r2 += _min(w[i + 2], x[i + 2]); r3 += _min(w[i + 3], x[i + 3])
+            r4 += _min(w[i + 4], x[i + 4]); r5 += _min(w[i + 5], x[i + 5])
+            r6 += _min(w[i + 6], x[i + 6]); r7 += _min(w[i + 7], x[i + 7])
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += _min(w[i], x[i])
+            i += 1
+        return res
+    half = n // 2
+    half -= half % 8
+    return overlap(x, w, half) + overlap(x + half, w + half, n - half)
+
+
+cdef inline double* _data(cnp.ndarray array):
+    return <double*> cnp.PyArray_DATA(array)
+
+
+# --------------------------------------------------------------------- activation cache
+cdef class _Cache:
+    """Every node's overlap |x ^ w_j| for the last few inputs of one channel, patched on learning."""
+
+    cdef Py_ssize_t dim, capacity, used, next_slot
+    cdef cnp.ndarray keys_array, overlaps_array
+    cdef double* keys
+    cdef double* overlaps
+    cdef double norms[SLOTS]  # |x| of each cached input
+
+    def __cinit__(self, Py_ssize_t dim, Py_ssize_t capacity):
+        self.dim = dim
+        self.keys_array = np.zeros((SLOTS, dim))
+        self.keys = _data(self.keys_array)
+        self.resize(capacity)
+
+    cdef void resize(self, Py_ssize_t capacity):
+        self.capacity = capacity
+        self.overlaps_array = np.zeros((SLOTS, capacity))
+        self.overlaps = _data(self.overlaps_array)
+        self.used = 0
+        self.next_slot = 0
+
+    cdef void clear(self) noexcept:
+        self.used = 0
+        self.next_slot = 0
+
+    cdef Py_ssize_t find(self, const double* x, const double* w, Py_ssize_t rows) noexcept:
+        """The slot of input ``x``, filled over ``rows`` nodes of ``w`` when it is not cached."""
+        cdef Py_ssize_t s, j
+        cdef double* row
+        for s in range(self.used):
+            if memcmp(self.keys + s * self.dim, x, self.dim * sizeof(double)) == 0:
+                return s
+        s = self.next_slot
+        self.next_slot = (s + 1) % SLOTS
+        if self.used < SLOTS:
+            self.used += 1
+        memcpy(self.keys + s * self.dim, x, self.dim * sizeof(double))
+        self.norms[s] = pairwise_sum(x, self.dim)
+        row = self.overlaps + s * self.capacity
+        for j in range(rows):
+            row[j] = overlap(x, w + j * self.dim, self.dim)
+        return s
+
+    cdef void patch(self, Py_ssize_t j, const double* wj) noexcept:
+        cdef Py_ssize_t s
+        for s in range(self.used):
+            self.overlaps[s * self.capacity + j] = overlap(self.keys + s * self.dim, wj, self.dim)
+
+
+# --------------------------------------------------------------------- candidate order
+cdef inline bint _before(const double* choice, int a, int b) noexcept nogil:
+    """True when candidate a is tried before b: higher choice first, ties by lower index."""
+    return choice[a] > choice[b] or (choice[a] == choice[b] and a < b)
+
+
+cdef void _sift_down(int* heap, int size, int start, const double* choice) noexcept nogil:
+    cdef int root = start, child, best, tmp
+    while True:
+        child = 2 * root + 1
+        if child >= size:
+            return
+        best = child
+        if child + 1 < size and _before(choice, heap[child + 1], heap[child]):
+            best = child + 1
+        if not _before(choice, heap[best], heap[root]):
+            return
+        tmp = heap[root]; heap[root] = heap[best]; heap[best] = tmp
+        root = best
+
+
+
+cdef class _Search:
+    """The buffers of one match-tracking search: choice, the other-channel test, the heap."""
+
+    cdef cnp.ndarray choice_array, ok_array, heap_array
+    cdef double* choice
+    cdef char* ok
+    cdef int* heap
+
+    def __cinit__(self, Py_ssize_t capacity):
+        self.choice_array = np.zeros(capacity)
+        self.ok_array = np.zeros(capacity, dtype=np.uint8)
+        self.heap_array = np.zeros(capacity, dtype=np.int32)
+        self.choice = _data(self.choice_array)
+        self.ok = <char*> cnp.PyArray_DATA(self.ok_array)
+        self.heap = <int*> cnp.PyArray_DATA(self.heap_array)
+
+
+cdef enum Verify:
+    NO_VERIFY = 0
+    VERIFY_RESET = 1  # an unconfirmed candidate is reset (raises the state vigilance)
+    VERIFY_EXCLUDE = 2  # an unconfirmed candidate leaves the competition
+
+
+cdef class Kernel:
+    """The TD-FALCON step for one agent's network: DA and AE selection, look-ups, TD learning."""
+
+    # dimensions
+    cdef readonly int state_dim, n_actions, action_dim
+    cdef readonly bint continuous
+    cdef int d1, d2, n_complement
+    cdef cnp.ndarray complement_array
+    cdef long* complement
+    # parameters
+    cdef double alpha[3]
+    cdef double beta[3]
+    cdef double gamma[3]
+    cdef double rho[3]
+    cdef double learning_rate, discount, initial_q, verify_margin, containment, q_floor, window_low, window_high
+    cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window, reward_vigilance
+    cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, bounded, sarsa, terminal_direct
+    cdef bint terminal_reward, centre_readout
+    cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
+    # the network (FusionART's arrays)
+    cdef readonly int n, capacity
+    cdef list arrays
+    cdef double* w1
+    cdef double* w2
+    cdef double* w3
+    cdef double* norm1
+    cdef double* norm2
+    cdef double* norm3
+    cdef double* inv1
+    cdef double* inv2
+    cdef double* inv3
+    # caches and buffers
+    cdef _Cache cache1, cache2
+    cdef _Search outer, inner
+    cdef cnp.ndarray term_array, inputs
+    cdef double* term1
+    cdef double* x1
+    cdef double* y1
+    cdef double* x2
+    cdef double* ones2
+    cdef double* mask2
+    cdef double x3[2]
+    cdef double greedy3[2]
+    cdef double q_of[64]  # the look-ups of one decision, by action
+    cdef char looked_up[64]
+    cdef int node_of[64]
+    cdef int picks[64]
+    # the last decision
+    cdef readonly int last_node  # -1: none (random or uncommitted)
+    cdef readonly double last_q  # NaN: none
+    cdef readonly bint last_explored
+
+    def __cinit__(self, int state_dim, object complement, int n_actions, int action_dim, dict p, bint direct):
+        cdef int k
+        self.state_dim = state_dim
+        self.complement_array = np.ascontiguousarray(complement, dtype=np.int_)
+        self.complement = <long*> cnp.PyArray_DATA(self.complement_array)
+        self.n_complement = self.complement_array.shape[0]
+        self.d1 = state_dim + self.n_complement
+        self.continuous = action_dim > 0
+        self.n_actions = n_actions
+        self.action_dim = action_dim
+        self.d2 = 2 * action_dim if self.continuous else n_actions
+        if not self.continuous and n_actions > 64:
+            raise ValueError(f"n_actions={n_actions} is not allowed by the compiled kernel: expected at most 64")
+        for k in range(3):
+            self.alpha[k] = p["alpha"][k]
+            self.beta[k] = p["beta"][k]
+            self.gamma[k] = p["gamma"][k]
+            self.rho[k] = p["rho"][k]
+        self.learning_rate = p["learning_rate"]
+        self.discount = p["discount"]
+        self.initial_q = p["initial_q"]
+        self.direct = direct
+        self.verify = p["verify_margin"] is not None
+        self.verify_margin = p["verify_margin"] if self.verify else 0.0
+        self.verify_tracking = p["verify_tracking"]
+        self.use_containment = p["containment"] is not None
+        self.containment = p["containment"] if self.use_containment else 0.0
+        self.use_q_floor = p["selection_q_floor"] is not None
+        self.q_floor = p["selection_q_floor"] if self.use_q_floor else 0.0
+        self.use_window = p["q_window"] is not None
+        self.window_low = p["q_window"][0] if self.use_window else 0.0
+        self.window_high = p["q_window"][1] if self.use_window else 0.0
+        self.reward_vigilance = p["selection_reward_vigilance"]
+        self.perfect_mismatch = p["perfect_mismatch"]
+        self.lookup_vigilance = p["lookup_vigilance"]
+        self.learn_reward_choice = p["learn_reward_choice"]
+        self.bounded = p["bounded"]
+        self.sarsa = p["td_rule"] == "sarsa"
+        self.terminal_direct = p["terminal_rule"] == "direct"
+        self.terminal_reward = p["terminal_value"] == "reward"
+        self.centre_readout = p["q_readout"] == "centre"
+        self.literal = False
+        self.inputs = np.zeros(2 * self.d1 + 3 * self.d2)
+        self.x1 = _data(self.inputs)
+        self.y1 = self.x1 + self.d1
+        self.x2 = self.y1 + self.d1
+        self.ones2 = self.x2 + self.d2
+        self.mask2 = self.ones2 + self.d2
+        for k in range(self.d2):
+            self.ones2[k] = 1.0
+        self.greedy3[0] = 1.0
+        self.greedy3[1] = 0.0
+        self.cache1 = _Cache(self.d1, 2)
+        self.cache2 = _Cache(self.d2, 2)
+        self.last_node = -1
+        self.last_q = float("nan")
+        self.last_explored = False
+
+    def bind(self, list weights, list norms, list inverses, int n):
+        """Work on these arrays (FusionART's, capacity rows each) with ``n`` committed nodes; clears the caches."""
+        cdef int capacity = weights[0].shape[0]
+        self.arrays = weights + norms + inverses
+        self.w1 = _data(weights[0]); self.w2 = _data(weights[1]); self.w3 = _data(weights[2])
+        self.norm1 = _data(norms[0]); self.norm2 = _data(norms[1]); self.norm3 = _data(norms[2])
+        self.inv1 = _data(inverses[0]); self.inv2 = _data(inverses[1]); self.inv3 = _data(inverses[2])
+        self.n = n
+        if capacity != self.capacity:
+            self.capacity = capacity
+            self.term_array = np.zeros(capacity)
+            self.term1 = _data(self.term_array)
+            self.outer = _Search(capacity)
+            self.inner = _Search(capacity)
+            self.cache1.resize(capacity)
+            self.cache2.resize(capacity)
+        self.clear()
+
+    def clear(self):
+        """Forget every cached activation (after the weights changed outside the kernel)."""
+        self.cache1.clear()
+        self.cache2.clear()
+
+    # ----------------------------------------------------------------- inputs
+    cdef bint load_state(self, object state, double* out):
+        """Check a raw state (a float32 or float64 vector) and write it complement-coded to ``out``."""
+        cdef cnp.ndarray array
+        cdef int i, kind
+        cdef double v
+        cdef float* f
+        cdef double* d
+        if not isinstance(state, cnp.ndarray):
+            return False
+        array = <cnp.ndarray> state
+        if cnp.PyArray_NDIM(array) != 1 or array.shape[0] != self.state_dim or not cnp.PyArray_ISCARRAY_RO(array):
+            return False
+        kind = cnp.PyArray_TYPE(array)
+        if kind == cnp.NPY_FLOAT64:
+            d = <double*> cnp.PyArray_DATA(array)
+            for i in range(self.state_dim):
+                out[i] = d[i]
+        elif kind == cnp.NPY_FLOAT32:
+            f = <float*> cnp.PyArray_DATA(array)
+            for i in range(self.state_dim):
+                out[i] = f[i]
+        else:
+            return False
+        for i in range(self.state_dim):
+            v = out[i]
+            if not (v >= 0.0 and v <= 1.0):
+                return False
+        for i in range(self.n_complement):
+            out[self.state_dim + i] = 1.0 - out[self.complement[i]]
+        return True
+
+    cdef bint load_mask(self, object mask):
+        """Copy a boolean mask (n_actions entries, at least one True) into ``mask2`` as 0/1 floats."""
+        cdef cnp.ndarray array
+        cdef char* m
+        cdef int a, count = 0
+        if mask is None:
+            for a in range(self.n_actions):
+                self.mask2[a] = 1.0
+            return True
+        if not isinstance(mask, cnp.ndarray):
+            return False
+        array = <cnp.ndarray> mask
+        if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
+            return False
+        if array.shape[0] != self.n_actions or not cnp.PyArray_ISCARRAY_RO(array):
+            return False
+        m = <char*> cnp.PyArray_DATA(array)
+        for a in range(self.n_actions):
+            self.mask2[a] = 1.0 if m[a] else 0.0
+            count += m[a] != 0
+        return count > 0
+
+    cdef bint load_action(self, object action, double* out, int* index):
+        """A discrete action (an integer) or a continuous one (a float64 vector in [0, 1], complement-coded)."""
+        cdef cnp.ndarray array
+        cdef double* d
+        cdef int i
+        cdef long a
+        if not self.continuous:
+            if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+                return False
+            a = action
+            if a < 0 or a >= self.n_actions:
+                return False
+            index[0] = a
+            for i in range(self.d2):
+                out[i] = 1.0 if i == a else 0.0
+            return True
+        if not isinstance(action, cnp.ndarray):
+            return False
+        array = <cnp.ndarray> action
+        if cnp.PyArray_TYPE(array) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(array) != 1:
+            return False
+        if array.shape[0] != self.action_dim or not cnp.PyArray_ISCARRAY_RO(array):
+            return False
+        d = <double*> cnp.PyArray_DATA(array)
+        for i in range(self.action_dim):
+            if not (d[i] >= 0.0 and d[i] <= 1.0):
+                return False
+            out[i] = d[i]
+            out[self.action_dim + i] = 1.0 - d[i]
+        index[0] = -1
+        return True
+
+    # ----------------------------------------------------------------- per-node quantities
+    cdef inline double readout(self, int j) noexcept:
+        if self.centre_readout:
+            return 0.5 * ((self.w3[2 * j] + 1.0) - self.w3[2 * j + 1])
+        return self.w3[2 * j]
+
+    cdef inline double match_of(self, _Cache cache, Py_ssize_t slot, int j) noexcept:
+        cdef double norm = cache.norms[slot]
+        if j == self.n or norm <= 0.0:
+            return 1.0
+        return cache.overlaps[slot * cache.capacity + j] / norm
+
+    cdef Py_ssize_t state_terms(self, const double* x) noexcept:
+        """Fill term1 with gamma_1 |x ^ w_j| / (alpha_1 + |w_j|) for every node; return x's cache slot."""
+        cdef Py_ssize_t slot
+        cdef double* over
+        cdef int j
+        if self.literal:
+            self.cache1.clear()
+        slot = self.cache1.find(x, self.w1, self.n + 1)
+        over = self.cache1.overlaps + slot * self.capacity
+        for j in range(self.n + 1):
+            self.term1[j] = (over[j] * self.inv1[j]) * self.gamma[0]
+        return slot
+
+    # ----------------------------------------------------------------- the search
+    cdef int search(self, _Search s, Py_ssize_t slot, int verify, bint perfect, bint* overwrite):
+        """Match-tracking search: candidates by decreasing choice (ties: lowest index), choice -inf left out.
+
+        ``s.ok[j]`` tells whether node j passes every channel but the state. Each reset raises
+        the state vigilance to the reset node's state match plus the tracking step (at most 1).
+        """
+        cdef int j, top = -1, size = 0, i
+        cdef bint first = True
+        cdef double m, vigilance, highest = -INFINITY
+        cdef double* choice = s.choice
+        overwrite[0] = False
+        for j in range(self.n + 1):
+            if choice[j] > -INFINITY and (top < 0 or choice[j] > choice[top]):
+                top = j
+        j = top
+        while True:
+            if not (verify == VERIFY_EXCLUDE and j < self.n and not self.confirmed(j, slot)):
+                vigilance = _min(highest + TRACKING_STEP, 1.0)
+                if vigilance < self.rho[0]:
+                    vigilance = self.rho[0]
+                m = self.match_of(self.cache1, slot, j)
+                if s.ok[j] and m >= vigilance:
+                    if not (verify == VERIFY_RESET and j < self.n and not self.confirmed(j, slot)):
+                        return j
+                elif perfect and m == 1.0:
+                    overwrite[0] = True
+                    return j
+                if m > highest:
+                    highest = m
+            if first:
+                first = False
+                for i in range(self.n + 1):
+                    if i != top and choice[i] > -INFINITY:
+                        s.heap[size] = i
+                        size += 1
+                for i in range(size // 2 - 1, -1, -1):
+                    _sift_down(s.heap, size, i, choice)
+            if size == 0:
+                return self.n  # not reached: the uncommitted node always resonates
+            j = s.heap[0]
+            size -= 1
+            s.heap[0] = s.heap[size]
+            _sift_down(s.heap, size, 0, choice)
+
+    cdef bint confirmed(self, int j, Py_ssize_t slot):
+        """Verification: the look-up of the action node j proposes is at least its Q minus the margin."""
+        cdef int a, best = 0
+        cdef double value, top = -INFINITY
+        cdef double* row = self.w2 + j * self.d2
+        for a in range(self.n_actions):
+            value = row[a] * self.mask2[a]
+            if value > top:
+                top = value
+                best = a
+        if self.mask2[best] == 0.0:
+            return False  # the proposed action is not valid: its look-up is -inf
+        return self.lookup(slot, best) >= self.readout(j) - self.verify_margin
+
+    cdef double lookup(self, Py_ssize_t slot, int a):
+        """Q(s, a) of the state in cache slot ``slot``: (S, onehot(a), (1, 1)), reward left out of the choice."""
+        cdef int j, node, top = 0
+        cdef double c, w
+        cdef bint unused
+        cdef _Search s = self.inner
+        if self.looked_up[a]:
+            return self.q_of[a]
+        for j in range(self.n + 1):
+            w = self.w2[j * self.d2 + a]
+            c = self.term1[j] + (w * self.inv2[j]) * self.gamma[1]
+            s.choice[j] = c
+            s.ok[j] = w >= self.rho[1] or j == self.n
+            if c > s.choice[top]:
+                top = j
+        if not self.lookup_vigilance:
+            node = top
+        else:
+            node = self.search(s, slot, NO_VERIFY, False, &unused)
+        self.looked_up[a] = True
+        self.node_of[a] = node
+        self.q_of[a] = self.initial_q if node == self.n else self.readout(node)
+        return self.q_of[a]
+
+    cdef void forget_lookups(self) noexcept:
+        cdef int a
+        for a in range(self.n_actions):
+            self.looked_up[a] = False
+
+    cdef int direct_search(self, const double* x, bint masked, bint verify, bint floor):
+        """DA: one search with (S, the valid actions, (1, 0)) over all three channels."""
+        cdef Py_ssize_t slot = self.state_terms(x)
+        cdef double* action_input = self.mask2 if masked else self.ones2
+        cdef double* over1 = self.cache1.overlaps + slot * self.capacity
+        cdef _Search s = self.outer
+        cdef int j
+        cdef double c, o2, o3, fit
+        cdef bint ok
+        cdef bint unused
+        for j in range(self.n + 1):
+            o2 = overlap(action_input, self.w2 + j * self.d2, self.d2)
+            o3 = overlap(self.greedy3, self.w3 + 2 * j, 2)
+            c = (self.term1[j] + (o2 * self.inv2[j]) * self.gamma[1]) + (o3 * self.inv3[j]) * self.gamma[2]
+            ok = True
+            if j < self.n:
+                if self.use_containment:
+                    fit = over1[j] / self.norm1[j] if self.norm1[j] > 0.0 else 1.0
+                    if fit < self.containment:
+                        c = -INFINITY
+                        ok = False
+                if self.reward_vigilance and not (self.w3[2 * j] >= self.rho[2]):
+                    ok = False
+                if floor and self.use_q_floor and self.readout(j) < self.q_floor:
+                    c = -INFINITY
+                    ok = False
+            s.choice[j] = c
+            s.ok[j] = ok
+        if verify and self.verify:
+            self.forget_lookups()
+            return self.search(s, slot, VERIFY_RESET if self.verify_tracking else VERIFY_EXCLUDE, False, &unused)
+        return self.search(s, slot, NO_VERIFY, False, &unused)
+
+    cdef double max_q(self, const double* y):
+        """max_a' Q(s', a') for the state y and the valid actions in ``mask2``."""
+        cdef int a, j
+        cdef double best = -INFINITY
+        if self.direct or self.continuous:
+            j = self.direct_search(y, not self.continuous, False, False)
+            return self.initial_q if j == self.n else self.readout(j)
+        self.state_terms(y)
+        self.forget_lookups()
+        for a in range(self.n_actions):
+            if self.mask2[a] != 0.0:
+                if self.literal:
+                    self.state_terms(y)
+                best = max(best, self.lookup(self.cache1.find(y, self.w1, self.n + 1), a))
+        return best
+
+    cdef double q_coded(self, const double* x, const double* xa, int a):
+        """Q(s, a) for a coded state and action: the look-up of the action enumeration."""
+        cdef Py_ssize_t slot = self.state_terms(x)
+        cdef Py_ssize_t slot2
+        cdef int j, node, top = 0
+        cdef double c
+        cdef bint unused
+        cdef _Search s = self.inner
+        if not self.continuous:
+            self.forget_lookups()
+            return self.lookup(slot, a)
+        slot2 = self.cache2.find(xa, self.w2, self.n + 1)
+        for j in range(self.n + 1):
+            c = self.term1[j] + (self.cache2.overlaps[slot2 * self.capacity + j] * self.inv2[j]) * self.gamma[1]
+            s.choice[j] = c
+            s.ok[j] = self.match_of(self.cache2, slot2, j) >= self.rho[1] or j == self.n
+            if c > s.choice[top]:
+                top = j
+        node = self.search(s, slot, NO_VERIFY, False, &unused) if self.lookup_vigilance else top
+        return self.initial_q if node == self.n else self.readout(node)
+
+    # ----------------------------------------------------------------- learning
+    cdef void learn_target(self, const double* x, const double* xa, int a, double q_new):
+        """Search for the node to learn (S, A, (Q, 1 - Q)) into and learn it (eq 4)."""
+        cdef Py_ssize_t slot = self.state_terms(x)
+        cdef Py_ssize_t slot2 = 0
+        cdef _Search s = self.outer
+        cdef int j
+        cdef double c, m2, o3, gap, w
+        cdef bint ok, overwrite
+        if self.continuous:
+            slot2 = self.cache2.find(xa, self.w2, self.n + 1)
+        for j in range(self.n + 1):
+            if self.continuous:
+                c = self.term1[j] + (self.cache2.overlaps[slot2 * self.capacity + j] * self.inv2[j]) * self.gamma[1]
+                m2 = self.match_of(self.cache2, slot2, j)
+            else:
+                w = self.w2[j * self.d2 + a]
+                c = self.term1[j] + (w * self.inv2[j]) * self.gamma[1]
+                m2 = w
+            o3 = _min(self.w3[2 * j], q_new) + _min(self.w3[2 * j + 1], 1.0 - q_new)
+            if self.learn_reward_choice:
+                c += (o3 * self.inv3[j]) * self.gamma[2]
+            ok = m2 >= self.rho[1] and o3 >= self.rho[2]
+            if self.use_window:
+                gap = q_new - self.readout(j)
+                ok = ok and gap >= self.window_low and gap <= self.window_high
+            s.choice[j] = c
+            s.ok[j] = ok or j == self.n
+        j = self.search(s, slot, NO_VERIFY, self.perfect_mismatch, &overwrite)
+        self.x3[0] = q_new
+        self.x3[1] = 1.0 - q_new
+        self.learn_node(j, overwrite, x, xa)
+
+    cdef void learn_node(self, int j, bint overwrite, const double* x, const double* xa):
+        cdef int k, i, dim
+        cdef double b
+        cdef double* row
+        cdef const double* inputs[3]
+        cdef double* weights[3]
+        cdef int dims[3]
+        inputs[0] = x; inputs[1] = xa; inputs[2] = self.x3
+        weights[0] = self.w1; weights[1] = self.w2; weights[2] = self.w3
+        dims[0] = self.d1; dims[1] = self.d2; dims[2] = 2
+        if j == self.n:
+            for k in range(3):
+                memcpy(weights[k] + j * dims[k], inputs[k], dims[k] * sizeof(double))
+                row = weights[k] + (j + 1) * dims[k]
+                for i in range(dims[k]):
+                    row[i] = 1.0
+            self.n += 1
+            self.refresh(j)
+            self.refresh(j + 1)
+            return
+        for k in range(3):
+            dim = dims[k]
+            row = weights[k] + j * dim
+            b = self.beta[k]
+            if overwrite:
+                memcpy(row, inputs[k], dim * sizeof(double))
+            elif b == 1.0:
+                for i in range(dim):
+                    row[i] = _min(row[i], inputs[k][i])
+            elif b > 0.0:
+                for i in range(dim):
+                    row[i] = (1.0 - b) * row[i] + b * _min(row[i], inputs[k][i])
+        self.refresh(j)
+
+    cdef void refresh(self, int j) noexcept:
+        """Recompute node j's norms and inverse denominators and patch the caches."""
+        cdef double norm
+        norm = pairwise_sum(self.w1 + j * self.d1, self.d1)
+        self.norm1[j] = norm
+        self.inv1[j] = 1.0 / (self.alpha[0] + norm)
+        norm = pairwise_sum(self.w2 + j * self.d2, self.d2)
+        self.norm2[j] = norm
+        self.inv2[j] = 1.0 / (self.alpha[1] + norm)
+        norm = pairwise_sum(self.w3 + 2 * j, 2)
+        self.norm3[j] = norm
+        self.inv3[j] = 1.0 / (self.alpha[2] + norm)
+        self.cache1.patch(j, self.w1 + j * self.d1)
+        if self.continuous:
+            self.cache2.patch(j, self.w2 + j * self.d2)
+
+    # ----------------------------------------------------------------- the public verbs
+    cdef object pick(self, object rng, int count, bint always):
+        if count == 1 and not always:
+            return self.picks[0]
+        return self.picks[rng.integers(count)]
+
+    cdef object random_valid(self, object rng):
+        cdef int a, count = 0
+        for a in range(self.n_actions):
+            if self.mask2[a] != 0.0:
+                self.picks[count] = a
+                count += 1
+        return self.pick(rng, count, True)
+
+    def act(self, object state, object mask, object rng, bint explore, double epsilon):
+        """Choose an action (if ``explore``, a random one with probability ``epsilon``); None for an invalid input."""
+        cdef int j, a, count
+        cdef double best, value
+        cdef double* row
+        if not self.load_state(state, self.x1):
+            return None
+        if self.continuous:
+            return self.act_continuous(rng, explore, epsilon)
+        if not self.load_mask(mask):
+            return None
+        self.last_node = -1
+        self.last_q = float("nan")
+        self.last_explored = False
+        if explore and rng.random() < epsilon:
+            self.last_explored = True
+            return self.random_valid(rng)
+        if not self.direct:
+            self.state_terms(self.x1)
+            self.forget_lookups()
+            best = -INFINITY
+            for a in range(self.n_actions):
+                if self.mask2[a] != 0.0:
+                    if self.literal:
+                        self.state_terms(self.x1)
+                    self.lookup(self.cache1.find(self.x1, self.w1, self.n + 1), a)
+                    best = max(best, self.q_of[a])
+            count = 0
+            for a in range(self.n_actions):
+                if self.mask2[a] != 0.0 and self.q_of[a] == best:
+                    self.picks[count] = a
+                    count += 1
+            a = self.pick(rng, count, False)
+            self.last_node = -1 if self.node_of[a] == self.n else self.node_of[a]
+            self.last_q = self.q_of[a]
+            return a
+        j = self.direct_search(self.x1, True, True, True)
+        if j == self.n:
+            self.last_q = self.initial_q
+            return self.random_valid(rng)
+        self.last_node = j
+        self.last_q = self.readout(j)
+        row = self.w2 + j * self.d2
+        best = -INFINITY
+        for a in range(self.n_actions):
+            best = max(best, row[a] * self.mask2[a])
+        if best <= 0.0:
+            return self.random_valid(rng)
+        count = 0
+        for a in range(self.n_actions):
+            value = row[a] * self.mask2[a]
+            if value == best:
+                self.picks[count] = a
+                count += 1
+        return self.pick(rng, count, False)
+
+    cdef object act_continuous(self, object rng, bint explore, double epsilon):
+        cdef int j, i
+        cdef cnp.ndarray out
+        cdef double* o
+        cdef double* row
+        self.last_node = -1
+        self.last_q = float("nan")
+        self.last_explored = False
+        if explore and rng.random() < epsilon:
+            self.last_explored = True
+            return rng.random(self.action_dim)
+        j = self.direct_search(self.x1, False, False, True)
+        if j == self.n:
+            self.last_q = self.initial_q
+            return rng.random(self.action_dim)
+        self.last_node = j
+        self.last_q = self.readout(j)
+        out = np.empty(self.action_dim)
+        o = _data(out)
+        row = self.w2 + j * self.d2
+        for i in range(self.action_dim):
+            o[i] = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
+            o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
+        return out
+
+    def learn(self, object state, object action, double reward, object next_state, bint done,
+              object next_mask, object next_action):
+        """Learn one transition by the TD rule; the new Q, or NaN (nothing changed) when an input is invalid.
+
+        The caller makes room for one more node first (capacity >= committed nodes + 2).
+        """
+        cdef int a = -1
+        cdef double q, q_new, future, td
+        if not isfinite(reward) or not self.load_state(state, self.x1) or not self.load_action(action, self.x2, &a):
+            return float("nan")
+        q = 0.0
+        if not (done and self.terminal_direct):
+            q = self.q_coded(self.x1, self.x2, a)
+        if done and self.terminal_direct:
+            q_new = _min(1.0, max(0.0, reward))
+            self.learn_target(self.x1, self.x2, a, q_new)
+            return q_new
+        if done:
+            future = reward if self.terminal_reward else 0.0
+        else:
+            if not self.load_state(next_state, self.y1):
+                return float("nan")
+            if self.sarsa:
+                future = self.q_sarsa(next_action)
+                if future != future:
+                    return float("nan")
+            else:
+                if not self.continuous and not self.load_mask(next_mask):
+                    return float("nan")
+                future = self.max_q(self.y1)
+        td = reward + self.discount * future - q
+        if self.bounded:
+            q_new = q + self.learning_rate * td * (1.0 - q)
+        else:
+            q_new = q + self.learning_rate * td
+        q_new = _min(1.0, max(0.0, q_new))
+        self.learn_target(self.x1, self.x2, a, q_new)
+        return q_new
+
+    cdef double q_sarsa(self, object next_action):
+        cdef int a = -1
+        cdef cnp.ndarray coded = np.empty(self.d2)
+        if next_action is None or not self.load_action(next_action, _data(coded), &a):
+            return float("nan")
+        return self.q_coded(self.y1, _data(coded), a)
+
+    def q_value(self, object state, object action):
+        """Q(state, action), or NaN when an input is invalid."""
+        cdef int a = -1
+        if not self.load_state(state, self.y1) or not self.load_action(action, self.x2, &a):
+            return float("nan")
+        return self.q_coded(self.y1, self.x2, a)
+
+
+# --------------------------------------------------------------------- the backprop baseline
+from libc.math cimport exp
+
+
+cdef class BPKernel:
+    """Forward and backward passes of the BP Q-learner's 1-hidden-layer sigmoid network, in place.
+
+    The weights are the learner's arrays: ``w1`` (state + actions + bias rows, hidden columns),
+    ``w2`` (hidden + bias), and their momentum terms ``dw1``, ``dw2``.
+    """
+
+    cdef int state_dim, n_actions, hidden, rows
+    cdef double bp_rate, momentum, learning_rate, discount
+    cdef bint bounded, terminal_reward
+    cdef list arrays
+    cdef double* w1
+    cdef double* w2
+    cdef double* dw1
+    cdef double* dw2
+    cdef cnp.ndarray buffers
+    cdef double* s
+    cdef double* s2
+    cdef double* base
+    cdef double* h
+    cdef double* grad
+    cdef double q_of[64]
+    cdef char valid[64]
+    cdef int picks[64]
+    cdef readonly double last_q  # NaN: explored
+
+    def __cinit__(self, int state_dim, int n_actions, dict p):
+        if n_actions > 64:
+            raise ValueError(f"n_actions={n_actions} is not allowed by the compiled kernel: expected at most 64")
+        self.state_dim = state_dim
+        self.n_actions = n_actions
+        self.hidden = p["hidden"]
+        self.rows = state_dim + n_actions + 1
+        self.bp_rate = p["bp_rate"]
+        self.momentum = p["momentum"]
+        self.learning_rate = p["learning_rate"]
+        self.discount = p["discount"]
+        self.bounded = p["bounded"]
+        self.terminal_reward = p["terminal_value"] == "reward"
+        self.buffers = np.zeros(2 * state_dim + 3 * self.hidden)
+        self.s = _data(self.buffers)
+        self.s2 = self.s + state_dim
+        self.base = self.s2 + state_dim
+        self.h = self.base + self.hidden
+        self.grad = self.h + self.hidden
+        self.last_q = float("nan")
+
+    def bind(self, cnp.ndarray w1, cnp.ndarray w2, cnp.ndarray dw1, cnp.ndarray dw2):
+        """Work on these weight and momentum arrays (C-contiguous float64)."""
+        self.arrays = [w1, w2, dw1, dw2]
+        self.w1 = _data(w1); self.w2 = _data(w2); self.dw1 = _data(dw1); self.dw2 = _data(dw2)
+
+    cdef bint load(self, object state, double* out):
+        cdef cnp.ndarray array
+        cdef int i, kind
+        cdef double v
+        if not isinstance(state, cnp.ndarray):
+            return False
+        array = <cnp.ndarray> state
+        if cnp.PyArray_NDIM(array) != 1 or array.shape[0] != self.state_dim or not cnp.PyArray_ISCARRAY_RO(array):
+            return False
+        kind = cnp.PyArray_TYPE(array)
+        for i in range(self.state_dim):
+            if kind == cnp.NPY_FLOAT64:
+                v = (<double*> cnp.PyArray_DATA(array))[i]
+            elif kind == cnp.NPY_FLOAT32:
+                v = (<float*> cnp.PyArray_DATA(array))[i]
+            else:
+                return False
+            if not (v >= 0.0 and v <= 1.0):
+                return False
+            out[i] = v
+        return True
+
+    cdef bint load_mask(self, object mask):
+        cdef cnp.ndarray array
+        cdef char* m
+        cdef int a, count = 0
+        if mask is None:
+            for a in range(self.n_actions):
+                self.valid[a] = 1
+            return True
+        if not isinstance(mask, cnp.ndarray):
+            return False
+        array = <cnp.ndarray> mask
+        if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
+            return False
+        if array.shape[0] != self.n_actions or not cnp.PyArray_ISCARRAY_RO(array):
+            return False
+        m = <char*> cnp.PyArray_DATA(array)
+        for a in range(self.n_actions):
+            self.valid[a] = m[a] != 0
+            count += m[a] != 0
+        return count > 0
+
+    cdef void share(self, const double* s) noexcept:
+        """The state's and the bias's share of every hidden unit's input."""
+        cdef int i, j
+        cdef double* row
+        for j in range(self.hidden):
+            self.base[j] = self.w1[(self.rows - 1) * self.hidden + j]
+        for i in range(self.state_dim):
+            row = self.w1 + i * self.hidden
+            for j in range(self.hidden):
+                self.base[j] += s[i] * row[j]
+
+    cdef double q(self, int a) noexcept:
+        """Q(s, a) from the shared state input in ``base``; leaves the hidden activations in ``h``."""
+        cdef int j
+        cdef double z = self.w2[self.hidden]
+        cdef double* row = self.w1 + (self.state_dim + a) * self.hidden
+        for j in range(self.hidden):
+            self.h[j] = 1.0 / (1.0 + exp(-(self.base[j] + row[j])))
+            z += self.w2[j] * self.h[j]
+        return 1.0 / (1.0 + exp(-z))
+
+    def act(self, object state, object mask, object rng, bint explore, double epsilon):
+        """Epsilon-greedy action over the valid ones; None when an input is not in the kernel's form."""
+        cdef int a, count = 0
+        cdef double best = -INFINITY
+        if not self.load(state, self.s) or not self.load_mask(mask):
+            return None
+        self.last_q = float("nan")
+        if explore and rng.random() < epsilon:
+            for a in range(self.n_actions):
+                if self.valid[a]:
+                    self.picks[count] = a
+                    count += 1
+            return self.picks[rng.integers(count)]
+        self.share(self.s)
+        for a in range(self.n_actions):
+            if self.valid[a]:
+                self.q_of[a] = self.q(a)
+                if self.q_of[a] > best:
+                    best = self.q_of[a]
+        for a in range(self.n_actions):
+            if self.valid[a] and self.q_of[a] == best:
+                self.picks[count] = a
+                count += 1
+        self.last_q = best
+        return self.picks[0] if count == 1 else self.picks[rng.integers(count)]
+
+    def learn(self, object state, int action, double reward, object next_state, bint done, object next_mask):
+        """One online backprop step toward the TD target; the target, or NaN when an input is not in form."""
+        cdef int a, i, j
+        cdef double future = -INFINITY, q, td, target, step
+        cdef double* row
+        if not isfinite(reward) or action < 0 or action >= self.n_actions or not self.load(state, self.s):
+            return float("nan")
+        if done:
+            future = reward if self.terminal_reward else 0.0
+        else:
+            if not self.load(next_state, self.s2) or not self.load_mask(next_mask):
+                return float("nan")
+            self.share(self.s2)
+            for a in range(self.n_actions):
+                if self.valid[a]:
+                    future = max(future, self.q(a))
+        self.share(self.s)
+        q = self.q(action)
+        td = reward + self.discount * future - q
+        target = q + self.learning_rate * td * (1.0 - q) if self.bounded else q + self.learning_rate * td
+        target = _min(1.0, max(0.0, target))
+        step = self.bp_rate * (target - q) * q * (1.0 - q)
+        for j in range(self.hidden):
+            self.grad[j] = (step * self.w2[j]) * self.h[j] * (1.0 - self.h[j])
+            self.dw2[j] = self.momentum * self.dw2[j] + step * self.h[j]
+        self.dw2[self.hidden] = self.momentum * self.dw2[self.hidden] + step
+        for i in range(self.rows):
+            row = self.dw1 + i * self.hidden
+            if i < self.state_dim:
+                for j in range(self.hidden):
+                    row[j] = self.momentum * row[j] + self.s[i] * self.grad[j]
+            elif i == self.state_dim + action or i == self.rows - 1:
+                for j in range(self.hidden):
+                    row[j] = self.momentum * row[j] + self.grad[j]
+            else:
+                for j in range(self.hidden):
+                    row[j] = self.momentum * row[j]
+        for j in range(self.rows * self.hidden):
+            self.w1[j] += self.dw1[j]
+        for j in range(self.hidden + 1):
+            self.w2[j] += self.dw2[j]
+        return target
+
+    def q_value(self, object state, int action):
+        """Q(state, action), or NaN when the state is not in the kernel's form."""
+        if action < 0 or action >= self.n_actions or not self.load(state, self.s):
+            return float("nan")
+        self.share(self.s)
+        return self.q(action)
