@@ -3,6 +3,8 @@
 Imports numpy and the standard library only; works on any vector observation in [0, 1].
 """
 
+from falcon_core.agent import Decision
+from falcon_core.backends import NumpyBackendWarning, backend
 from falcon_core.bp_q import BPParameters, BPQLearner
 from falcon_core.errors import ParameterError
 from falcon_core.exploration import EpsilonSchedule
@@ -20,12 +22,14 @@ __all__ = [
     "BPQLearner",
     "Channel",
     "Decision",
+    "NumpyBackendWarning",
     "EpsilonSchedule",
     "FalconParameters",
     "FusionART",
     "PRESETS",
     "ParameterError",
     "TDFalcon",
+    "backend",
     "load_agent",
 ]
 

@@ -1012,3 +1012,14 @@ cdef class BPKernel:
             return float("nan")
         self.share(self.s)
         return self.q(action)
+
+
+def overlaps(cnp.ndarray x, cnp.ndarray weights):
+    """|x ^ w_j| for every row of ``weights`` (float64, C-contiguous), as the kernel sums them."""
+    cdef Py_ssize_t j, rows = weights.shape[0], dim = weights.shape[1]
+    cdef cnp.ndarray out = np.empty(rows)
+    if x.shape[0] != dim or x.dtype != np.float64 or weights.dtype != np.float64 or not weights.flags.c_contiguous:
+        raise ValueError("overlaps expects a float64 vector and a C-contiguous float64 matrix of as many columns")
+    for j in range(rows):
+        (<double*> cnp.PyArray_DATA(out))[j] = overlap(_data(x), _data(weights) + j * dim, dim)
+    return out

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
-from falcon_core.backend import new_kernel, resolve_backend
+from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector, fail
 from falcon_core.fusion_art import _unit_values
 from falcon_core.io import load_archive, save_archive

@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
-from falcon_core.backend import new_kernel, resolve_backend
+from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
 from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
