@@ -21,7 +21,7 @@ import numpy as np
 from falcon_core import BPQLearner, TDFalcon
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
 from physics_minefield.config import EnvConfig, ExperimentConfig
-from physics_minefield.experiment import run_trials
+from physics_minefield.experiment import run_seeds, run_trials
 from physics_minefield.recording import VideoSettings, episode_frames, play_episode
 from physics_minefield.stats import summarize
 from physics_minefield.storage import atomic_write_json, versions
@@ -67,13 +67,13 @@ def hold_network(agent: TDFalcon, nodes: int, states: list[np.ndarray], rng: np.
     art.set_weights([w1, w2, w3])
 
 
-def cycle_cost(kind: str, nodes: int, data: list[tuple], repeats: int) -> tuple[float, int]:
+def cycle_cost(kind: str, nodes: int, data: list[tuple], repeats: int, backend: str = "auto") -> tuple[float, int]:
     """Median microseconds of one act + learn on ``data``, with the network held near ``nodes``."""
     rng = np.random.default_rng(1)
     if kind == "bp":
-        agent = BPQLearner(13, 5, seed=0)
+        agent = BPQLearner(13, 5, seed=0, backend=backend)
     else:
-        agent = TDFalcon(13, n_actions=5, selection="direct" if kind == "da" else "enumerate", seed=0)
+        agent = TDFalcon(13, n_actions=5, selection="direct" if kind == "da" else "enumerate", seed=0, backend=backend)
         hold_network(agent, nodes, [d[0] for d in data], rng)
     index = [0]
 
@@ -184,12 +184,35 @@ def render_costs(frames: int) -> dict:
     return {"draw_fps": 1e6 / draw, "draw_encode_h264_fps": encode_fps, "frame_px": 512}
 
 
-def full_run(agent: str, trials: int) -> dict:
+TRAINED = {
+    # label: (agent kind, keyword arguments of the agent)
+    "DA robust": ("da", {}),
+    "DA paper": ("da", {"preset": "paper", "complement_state": (0, 1, 2, 3, 4)}),
+    "AE shared pass": ("ae", {}),
+    "AE literal": ("ae", {"enumeration": "literal"}),
+    "BP": ("bp", {}),
+}
+
+
+def trained_run(label: str, trials: int, backend: str = "auto") -> dict:
+    """Train one agent on the minefield (seed 0, run 0); its late trials give the cost at its trained size."""
+    kind, kwargs = TRAINED[label]
+    config = ExperimentConfig(agent=kind, trials=trials, seed=0)
+    _, agent_seed = run_seeds(0, 0)
+    if kind == "bp":
+        agent = BPQLearner(13, 5, seed=agent_seed, backend=backend)
+    else:
+        selection = "direct" if kind == "da" else "enumerate"
+        agent = TDFalcon(13, n_actions=5, selection=selection, seed=agent_seed, backend=backend, **kwargs)
     start = time.perf_counter()
-    records, trained = run_trials(ExperimentConfig(agent=agent, trials=trials, seed=0), 0)
+    records, trained = run_trials(config, 0, agent=agent)
+    seconds = time.perf_counter() - start
     late = records[-min(1000, trials) :]
+    kernel_us = kernel_cost(trained) if kind != "bp" and trained.backend == "compiled" else None
     return {
-        "seconds": time.perf_counter() - start,
+        "backend": trained.backend,
+        "kernel_us_median": kernel_us,
+        "seconds": seconds,
         "nodes": trained.n_nodes,
         "success_late": summarize(late)["success"],
         "cycle_us_median": float(np.median([float(r["us_cycle"]) for r in late])),
@@ -197,10 +220,40 @@ def full_run(agent: str, trials: int) -> dict:
     }
 
 
+def kernel_cost(agent: TDFalcon, steps: int = 3000) -> float:
+    """Median us of the two kernel calls of one step (act, learn) on the trained network, wrapper left out.
+
+    The agent keeps learning on transitions it makes itself (late-trial exploration), so its size stays.
+    """
+    env = MinefieldEnv()
+    kernel, rng, epsilon = agent._kernel, agent.rng, agent.epsilon
+    obs, info = env.reset(seed=12345)
+    times = []
+    clock = time.perf_counter_ns
+    for _ in range(steps):
+        agent.art.reserve(agent.n_nodes + 2)
+        agent._sync_kernel()
+        t0 = clock()
+        action = kernel.act(obs, info["action_mask"], rng, True, epsilon)
+        t1 = clock()
+        nxt, reward, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        t2 = clock()
+        kernel.learn(obs, action, reward, nxt, done, None if done else info["action_mask"], None)
+        t3 = clock()
+        if kernel.n != agent.art.n_nodes:
+            agent.art.committed(kernel.n)
+        agent.art.version += 1
+        agent._kernel_version = agent.art.version
+        times.append((t1 - t0) + (t3 - t2))
+        obs, info = env.reset() if done else (nxt, info)
+    return float(np.median(times)) / 1000.0
+
+
 def peak_memory(trials: int) -> dict:
     code = (
         "import resource, sys\nfrom physics_minefield.config import ExperimentConfig\n"
-        "from physics_minefield.experiment import run_trials\n"
+        "from physics_minefield.experiment import run_seeds, run_trials\n"
         "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
         f"run_trials(ExperimentConfig(agent='da', trials={trials}), 0)\n"
         "print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
@@ -235,15 +288,50 @@ def main() -> None:
     data = transitions(2000)
     result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick}
 
-    print("agent act + learn, median us per cycle (network held at the given size)")
-    print(f"{'nodes':>6} {'DA':>9} {'AE':>9} {'BP':>9} {'AE/DA':>7}")
+    trials = 1000 if args.quick else 3000
+    print(f"agents trained {trials} trials on Minefield-v0 (seed 0): act + learn, median us per step, late trials")
+    print(f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'kernel us':>9} {'cycle us':>9} {'run s':>7} "
+          f"{'late %':>7}")
+    result["trained"] = {}
+    for label in TRAINED:
+        backends = ("compiled", "numpy") if label in ("DA robust", "AE shared pass") and not args.quick else ("auto",)
+        for backend in backends:
+            r = trained_run(label, trials, backend)
+            result["trained"][f"{label} ({r['backend']})"] = r
+            print(
+                f"{label:>16} {r['backend']:>9} {r['nodes']:>6} {r['agent_us_median']:9.1f} "
+                f"{'-' if r['kernel_us_median'] is None else format(r['kernel_us_median'], '9.1f'):>9} "
+                f"{r['cycle_us_median']:9.1f}"
+                f" {r['seconds']:7.2f} {r['success_late'] * 100:7.1f}"
+            )
+    runs = result["trained"]
+    da = next(r for k, r in runs.items() if k.startswith("DA robust") and r["backend"] == "compiled")
+    ratios = {
+        "ae_shared_over_da": next(r for k, r in runs.items() if k.startswith("AE shared"))["agent_us_median"]
+        / da["agent_us_median"],
+        "ae_literal_over_da": next(r for k, r in runs.items() if k.startswith("AE literal"))["agent_us_median"]
+        / da["agent_us_median"],
+    }
+    for name in ("AE shared", "AE literal"):
+        ae = next(r for k, r in runs.items() if k.startswith(name))
+        key = name.lower().replace(" ", "_") + "_over_da_kernel_only"
+        ratios[key] = ae["kernel_us_median"] / da["kernel_us_median"]
+    numpy_da = [r for k, r in runs.items() if k.startswith("DA robust") and r["backend"] == "numpy"]
+    if numpy_da:
+        ratios["da_numpy_over_compiled"] = numpy_da[0]["agent_us_median"] / da["agent_us_median"]
+    result["ratios"] = ratios
+    print("  " + ", ".join(f"{k} {v:.1f}x" for k, v in ratios.items()))
+
+    print("\nagent act + learn, median us per cycle (network held at the given size, random Q values)")
+    print(f"{'nodes':>6} {'DA':>9} {'AE':>9} {'BP':>9} {'DA numpy':>9}")
     result["cycles"] = []
     for nodes in (40, 200, 1000):
-        da, da_nodes = cycle_cost("da", nodes, data, repeats)
-        ae, ae_nodes = cycle_cost("ae", nodes, data, repeats)
-        bp, _ = cycle_cost("bp", nodes, data, repeats)
-        result["cycles"].append({"nodes": nodes, "da_us": da, "ae_us": ae, "bp_us": bp, "ae_over_da": ae / da})
-        print(f"{nodes:>6} {da:9.1f} {ae:9.1f} {bp:9.1f} {ae / da:7.2f}")
+        da_us, _ = cycle_cost("da", nodes, data, repeats)
+        ae_us, _ = cycle_cost("ae", nodes, data, repeats)
+        bp_us, _ = cycle_cost("bp", nodes, data, repeats)
+        da_np, _ = cycle_cost("da", nodes, data, max(100, repeats // 5), backend="numpy")
+        result["cycles"].append({"nodes": nodes, "da_us": da_us, "ae_us": ae_us, "bp_us": bp_us, "da_numpy_us": da_np})
+        print(f"{nodes:>6} {da_us:9.1f} {ae_us:9.1f} {bp_us:9.1f} {da_np:9.1f}")
 
     peer = {}
     for nodes in (40, 200):
@@ -295,15 +383,6 @@ def main() -> None:
     print(f"  draw only {fps['draw_fps']:.0f} frames/s; draw + H.264 {fps['draw_encode_h264_fps']:.0f} frames/s")
 
     if not args.quick:
-        print("\nfull 3000-trial runs (env + agent), trials 2001-3000")
-        result["full_runs"] = {agent: full_run(agent, 3000) for agent in ("da", "ae")}
-        for agent, r in result["full_runs"].items():
-            print(
-                f"  {agent}: cycle {r['cycle_us_median']:.0f} us median (agent {r['agent_us_median']:.0f} us), "
-                f"{r['nodes']} nodes, {r['seconds']:.1f} s, late success {r['success_late'] * 100:.1f}%"
-            )
-        da_full, ae_full = result["full_runs"]["da"], result["full_runs"]["ae"]
-        result["full_runs"]["ae_over_da_agent"] = ae_full["agent_us_median"] / da_full["agent_us_median"]
         result["memory"] = peak_memory(3000)
         print(
             f"  peak memory of a 3000-trial DA run: {result['memory']['max_rss_mb']:.0f} MB resident "
