@@ -20,11 +20,11 @@ import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
-from physics_minefield.config import EnvConfig, ExperimentConfig
-from physics_minefield.experiment import run_seeds, run_trials
-from physics_minefield.recording import VideoSettings, episode_frames, play_episode
-from physics_minefield.stats import summarize
-from physics_minefield.storage import atomic_write_json, versions
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.recording import VideoSettings, episode_frames, play_episode
+from physics_minefield.lab.stats import summarize
+from physics_minefield.lab.storage import atomic_write_json, versions
+from physics_minefield.lab.trials import run_seeds, run_trials
 from render.draw import draw_scene
 from render.plots import plot_bands
 from render.video import VideoWriter
@@ -252,8 +252,8 @@ def kernel_cost(agent: TDFalcon, steps: int = 3000) -> float:
 
 def peak_memory(trials: int) -> dict:
     code = (
-        "import resource, sys\nfrom physics_minefield.config import ExperimentConfig\n"
-        "from physics_minefield.experiment import run_seeds, run_trials\n"
+        "import resource, sys\nfrom physics_minefield.lab.config import ExperimentConfig\n"
+        "from physics_minefield.lab.trials import run_trials\n"
         "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
         f"run_trials(ExperimentConfig(agent='da', trials={trials}), 0)\n"
         "print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
@@ -290,8 +290,10 @@ def main() -> None:
 
     trials = 1000 if args.quick else 3000
     print(f"agents trained {trials} trials on Minefield-v0 (seed 0): act + learn, median us per step, late trials")
-    print(f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'kernel us':>9} {'cycle us':>9} {'run s':>7} "
-          f"{'late %':>7}")
+    print(
+        f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'kernel us':>9} {'cycle us':>9} {'run s':>7} "
+        f"{'late %':>7}"
+    )
     result["trained"] = {}
     for label in TRAINED:
         backends = ("compiled", "numpy") if label in ("DA robust", "AE shared pass") and not args.quick else ("auto",)

@@ -81,7 +81,9 @@ class ActivationCache:
         if not used:
             return
         overlap = np.minimum(self.inputs[:used], row).sum(axis=1)
-        term, match, fit = derived(overlap, self.input_norms[:used], np.full(used, norm), np.full(used, inv), self.gamma)
+        term, match, fit = derived(
+            overlap, self.input_norms[:used], np.full(used, norm), np.full(used, inv), self.gamma
+        )
         self.overlap[:used, j] = overlap
         self.term[:used, j] = term
         self.match[:used, j] = 1.0 if uncommitted else match

@@ -96,8 +96,9 @@ class BPQLearner(DiscreteAgent):
             action = self._kernel.act(state, mask, self.rng, explore, self.exploration.value)
             if action is None:  # not in the kernel's form: check (raising if invalid) and convert
                 state, mask = self._state(state, "state"), self._mask(mask, "mask")
-                action = self._kernel.act(np.ascontiguousarray(state, dtype=np.float64), mask, self.rng, explore,
-                                          self.exploration.value)
+                action = self._kernel.act(
+                    np.ascontiguousarray(state, dtype=np.float64), mask, self.rng, explore, self.exploration.value
+                )
             return action
         s = self._state(state, "state")
         valid = self._mask(mask, "mask")

@@ -407,7 +407,9 @@ class TDFalcon(DiscreteAgent):
                 next_state = self._checked_state(next_state, "next_state")
                 if self.params.td_rule == "sarsa":
                     if next_action is None:
-                        raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
+                        raise ParameterError(
+                            "next_action=None is not allowed with td_rule='sarsa': pass the next action"
+                        )
                     next_action = self._checked_action(next_action)
                 elif not self.continuous:
                     next_mask = self._mask(next_mask, "next_mask")

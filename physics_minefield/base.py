@@ -11,7 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from falcon_core.errors import ParameterError, check_choice, check_int
+from physics_minefield.errors import Integer, MinefieldError, OneOf, check
 from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
 from physics_minefield.noise import parse_noise
 from physics_minefield.world import MINE, WALL, MinefieldWorld
@@ -35,13 +35,13 @@ class MinefieldBase(gym.Env):
     ) -> None:
         check_field(size, n_mines)
         self.size, self.n_mines = size, n_mines
-        self.max_steps = check_int("max_steps", max_steps, 1)
-        self.reward_scheme = check_choice("reward_scheme", reward_scheme, ("delayed", "immediate"))
+        self.max_steps = check("max_steps", max_steps, Integer(1))
+        self.reward_scheme = check("reward_scheme", reward_scheme, OneOf(("delayed", "immediate")))
         self.noise = parse_noise(noise)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
+            raise MinefieldError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
         self.render_mode = render_mode
-        self.frame_size = check_int("frame_size", frame_size, 16, 4096)
+        self.frame_size = check("frame_size", frame_size, Integer(16, 4096))
         self.world = MinefieldWorld(size)
         self.layout: Layout | None = None
         self.steps = 0

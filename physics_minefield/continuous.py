@@ -8,8 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from falcon_core.errors import ParameterError, check_choice, check_int, check_range
 from physics_minefield.base import MinefieldBase
+from physics_minefield.errors import Integer, MinefieldError, OneOf, Real, check
 from physics_minefield.noise import noisy_distances, noisy_octant
 from physics_minefield.sensors import ONE_HOT_BEARINGS, sonar_distances, sonar_readings
 
@@ -102,20 +102,20 @@ class MinefieldContinuousEnv(MinefieldBase):
         frame_size: int = 512,
     ) -> None:
         super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size)
-        self.controller = check_choice("controller", controller, ("steering", "moves"))
-        self.speed = check_range("speed", speed, 0.0, 10.0, low_open=True)
-        self.min_speed = check_range("min_speed", min_speed, 0.0, self.speed, low_open=True)
+        self.controller = check("controller", controller, OneOf(("steering", "moves")))
+        self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
+        self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
         self.speed_control = bool(speed_control)
-        self.decision_seconds = check_range("decision_seconds", decision_seconds, 0.0, 10.0, low_open=True)
-        self.substeps = check_int("substeps", substeps, 1, 1000)
+        self.decision_seconds = float(check("decision_seconds", decision_seconds, Real(0.0, 10.0, low_open=True)))
+        self.substeps = check("substeps", substeps, Integer(1, 1000))
         if self.speed * self.decision_seconds / self.substeps > 0.25:
-            raise ParameterError(
+            raise MinefieldError(
                 f"substeps={substeps} is too few: one substep moves {self.speed * self.decision_seconds / substeps:.2f}"
                 " cells; expected at most 0.25 so that nothing tunnels (raise substeps)"
             )
-        self.sonar_range = check_range("sonar_range", sonar_range, 1.0)
-        self.bearing = check_choice("bearing", bearing, tuple(BEARINGS))
-        self.target_radius = check_range("target_radius", target_radius, 0.05, 2.0)
+        self.sonar_range = float(check("sonar_range", sonar_range, Real(1.0)))
+        self.bearing = check("bearing", bearing, OneOf(tuple(BEARINGS)))
+        self.target_radius = float(check("target_radius", target_radius, Real(0.05, 2.0)))
         if self.controller == "moves":
             self.action_space = gym.spaces.Discrete(5)
         else:

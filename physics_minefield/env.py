@@ -8,8 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from falcon_core.errors import check_choice
 from physics_minefield.base import MinefieldBase
+from physics_minefield.errors import OneOf, check
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import TURN_AROUND, destination, discrete_action, valid_moves
 from physics_minefield.noise import noisy_distances, noisy_octant
@@ -98,7 +98,7 @@ class MinefieldEnv(MinefieldBase):
         noise: str = "",
     ) -> None:
         super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size)
-        self.sonar_mode = check_choice("sonar_mode", sonar_mode, ("grid", "continuous"))
+        self.sonar_mode = check("sonar_mode", sonar_mode, OneOf(("grid", "continuous")))
         self.action_space = gym.spaces.Discrete(5)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (OBS_SONAR + OBS_BEARING,), np.float32)
         self._sonar_range = 2.0 * size  # moves: every ray meets a wall well within this

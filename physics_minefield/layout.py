@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from falcon_core.errors import ParameterError, check_int
+from physics_minefield.errors import Integer, MinefieldError, check
 
 MIN_SIZE, MAX_SIZE = 4, 256  # cells a side
 HEADING_VECTORS = np.array([(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1)], dtype=np.int64)
@@ -58,8 +58,8 @@ def chebyshev(a: Cell, b: Cell) -> int:
 
 def check_field(size: int, n_mines: int) -> None:
     """Refuse a field size or mine count that cannot be drawn."""
-    check_int("size", size, MIN_SIZE, MAX_SIZE)
-    check_int("n_mines", n_mines, 0, size * size - 2)
+    check("size", size, Integer(MIN_SIZE, MAX_SIZE))
+    check("n_mines", n_mines, Integer(0, size * size - 2))
 
 
 def draw_layout(rng: np.random.Generator, size: int, n_mines: int) -> Layout:
@@ -75,37 +75,37 @@ def draw_layout(rng: np.random.Generator, size: int, n_mines: int) -> Layout:
 def layout_from_options(spec: Mapping, size: int) -> Layout:
     """Build a hand-given layout, refusing cells off the field, overlaps and bad headings."""
     if not isinstance(spec, Mapping):
-        raise ParameterError(f"options['layout']={spec!r} is not allowed: expected a dict")
+        raise MinefieldError(f"options['layout']={spec!r} is not allowed: expected a dict")
     unknown = sorted(set(spec) - {"vehicle", "heading", "target", "mines"})
     if unknown:
-        raise ParameterError(
+        raise MinefieldError(
             f"options['layout'] has unknown key {unknown[0]!r}: expected vehicle, heading, target, mines"
         )
     for key in ("vehicle", "target"):
         if key not in spec:
-            raise ParameterError(f"options['layout'] needs {key!r}: an (x, y) cell")
+            raise MinefieldError(f"options['layout'] needs {key!r}: an (x, y) cell")
 
     def cell(name: str, value: object) -> Cell:
         try:
             x, y = (int(v) for v in value)  # type: ignore[union-attr]
         except (TypeError, ValueError):
-            raise ParameterError(
+            raise MinefieldError(
                 f"layout {name}={value!r} is not allowed: expected an (x, y) pair of integers"
             ) from None
         if not (0 <= x < size and 0 <= y < size):
-            raise ParameterError(f"layout {name}={value!r} is off the field: x and y must lie in [0, {size - 1}]")
+            raise MinefieldError(f"layout {name}={value!r} is off the field: x and y must lie in [0, {size - 1}]")
         return (x, y)
 
     vehicle = cell("vehicle", spec["vehicle"])
     target = cell("target", spec["target"])
     mines = tuple(cell(f"mines[{i}]", m) for i, m in enumerate(spec.get("mines", ())))
     if vehicle == target:
-        raise ParameterError(f"layout target={target!r} overlaps the vehicle: they must be on different cells")
+        raise MinefieldError(f"layout target={target!r} overlaps the vehicle: they must be on different cells")
     occupied = {vehicle, target}
     for i, mine in enumerate(mines):
         if mine in occupied:
-            raise ParameterError(f"layout mines[{i}]={mine!r} overlaps the vehicle, the target or another mine")
+            raise MinefieldError(f"layout mines[{i}]={mine!r} overlaps the vehicle, the target or another mine")
         occupied.add(mine)
     heading = spec.get("heading")
-    heading = start_heading(vehicle, target) if heading is None else check_int("layout heading", heading, 0, 7)
+    heading = start_heading(vehicle, target) if heading is None else check("layout heading", heading, Integer(0, 7))
     return Layout(size, vehicle, heading, target, mines)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from falcon_core.errors import ParameterError
+from physics_minefield.errors import MinefieldError
 
 MODELS = {
     "sonar_gauss": (0.0, None),
@@ -47,17 +47,17 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
         name, sep, value = part.partition("=")
         name = name.strip()
         if name not in MODELS:
-            raise ParameterError(f"noise model {name!r} is not known: expected one of {', '.join(MODELS)}")
+            raise MinefieldError(f"noise model {name!r} is not known: expected one of {', '.join(MODELS)}")
         if not sep:
-            raise ParameterError(f"noise {part!r} has no level: write {name}=VALUE")
+            raise MinefieldError(f"noise {part!r} has no level: write {name}=VALUE")
         try:
             level = float(value)
         except ValueError:
-            raise ParameterError(f"noise {name}={value!r} is not allowed: expected a number") from None
+            raise MinefieldError(f"noise {name}={value!r} is not allowed: expected a number") from None
         low, high = MODELS[name]
         if not np.isfinite(level) or level < low or (high is not None and level > high):
             allowed = f"[{low}, {'inf' if high is None else high}]"
-            raise ParameterError(f"noise {name}={value} is not allowed: expected a level in {allowed}")
+            raise MinefieldError(f"noise {name}={value} is not allowed: expected a level in {allowed}")
         models.append(NoiseModel(name, level))
     return tuple(models)
 

@@ -28,7 +28,7 @@ def plot_curves(
     """Plot one metric's across-run statistics per block for several labelled series.
 
     Each series is a list of block entries with ``last_trial`` and ``metric`` holding ``mean``
-    and ``ci95`` (the output of ``physics_minefield.stats.across_runs``).
+    and ``ci95`` (the output of ``physics_minefield.lab.stats.across_runs``).
     """
     series = {
         label: (

@@ -137,8 +137,9 @@ def test_an_all_zero_state_resonates_with_the_node_it_made(backend_name):
 @pytest.mark.parametrize("backend_name", ["compiled", "numpy"])
 def test_a_match_exactly_at_the_vigilance_resonates(backend_name):
     """State match 0.5 against rho 0.5 passes (the test is >=), so no second node is made."""
-    agent = TDFalcon(2, n_actions=2, seed=0, preset="paper", complement_state="none", rho=(0.5, 0.2, 0.0),
-                     backend=backend_name)
+    agent = TDFalcon(
+        2, n_actions=2, seed=0, preset="paper", complement_state="none", rho=(0.5, 0.2, 0.0), backend=backend_name
+    )
     agent.learn(np.array([1.0, 0.0]), 0, 1.0, np.zeros(2), True)
     agent.learn(np.array([1.0, 1.0]), 0, 1.0, np.zeros(2), True)  # |x ^ w| / |x| = 1 / 2
     assert agent.n_nodes == 1
@@ -150,8 +151,9 @@ def test_a_match_exactly_at_the_vigilance_resonates(backend_name):
 @pytest.mark.parametrize("backend_name", ["compiled", "numpy"])
 def test_a_perfect_match_under_vigilance_one_resonates(backend_name):
     """With rho = 1 only an exact match resonates, and a learned state matches itself exactly."""
-    agent = TDFalcon(1, n_actions=2, seed=0, preset="paper", complement_state="all", rho=(1.0, 0.2, 0.5),
-                     backend=backend_name)
+    agent = TDFalcon(
+        1, n_actions=2, seed=0, preset="paper", complement_state="all", rho=(1.0, 0.2, 0.5), backend=backend_name
+    )
     for _ in range(3):
         agent.learn(np.array([0.09]), 1, 1.0, np.array([0.5]), True)
     assert agent.n_nodes == 1

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from physics_minefield.cli import main
+from physics_minefield.lab.cli import main
 
 
 def test_train_end_to_end_in_a_subprocess(tmp_path):
@@ -16,7 +16,7 @@ def test_train_end_to_end_in_a_subprocess(tmp_path):
         [
             sys.executable,
             "-m",
-            "physics_minefield.cli",
+            "physics_minefield.lab.cli",
             "train",
             "--agent",
             "ae",

@@ -9,11 +9,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import physics_minefield  # noqa: F401 - registers the environments
-from falcon_core import ParameterError, TDFalcon
+from falcon_core import TDFalcon
+from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldContinuousEnv
-from physics_minefield.config import EnvConfig, ExperimentConfig
-from physics_minefield.experiment import run_trials, to_env_action
-from physics_minefield.stats import summarize
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.factories import to_env_action
+from physics_minefield.lab.stats import summarize
+from physics_minefield.lab.trials import run_trials
 
 STRAIGHT = np.array([0.0], dtype=np.float32)
 
@@ -116,9 +118,9 @@ def test_the_five_moves_run_in_the_physics_like_the_grid():
 
 
 def test_bad_arguments_are_refused():
-    with pytest.raises(ParameterError, match="substeps"):
+    with pytest.raises(MinefieldError, match="substeps"):
         MinefieldContinuousEnv(substeps=1, speed=2.0)
-    with pytest.raises(ParameterError, match="controller"):
+    with pytest.raises(MinefieldError, match="controller"):
         MinefieldContinuousEnv(controller="joystick")
     env = MinefieldContinuousEnv()
     env.reset(seed=0)

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import physics_minefield  # noqa: F401 - registers Minefield-v0
-from falcon_core import ParameterError
+from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldEnv, Move
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import destination, valid_moves
@@ -242,7 +242,7 @@ def test_invalid_action_spends_a_step_without_moving():
     ids=["target-on-vehicle", "mine-on-target", "off-field", "bad-heading", "unknown-key", "missing-vehicle"],
 )
 def test_bad_layouts_are_refused(spec, message):
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises(MinefieldError, match=message):
         MinefieldEnv().reset(options={"layout": spec})
 
 
@@ -260,7 +260,7 @@ def test_bad_layouts_are_refused(spec, message):
     ids=["size-small", "size-large", "too-many-mines", "max-steps", "reward", "sonar", "render-mode"],
 )
 def test_bad_arguments_are_refused(kwargs, name):
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(MinefieldError, match=name):
         MinefieldEnv(**kwargs)
 
 

@@ -5,16 +5,12 @@ import json
 import pytest
 
 from falcon_core import ParameterError
-from physics_minefield.config import EnvConfig, ExperimentConfig
-from physics_minefield.experiment import (
-    BLOCK_COLUMNS,
-    TRIAL_COLUMNS,
-    ConfigMismatchError,
-    run_experiment,
-    run_trials,
-)
-from physics_minefield.stats import blocks, interval, normalized_steps, summarize
-from physics_minefield.storage import read_csv
+from physics_minefield.errors import MinefieldError
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.results import BLOCK_COLUMNS, ConfigMismatchError, run_experiment
+from physics_minefield.lab.stats import blocks, interval, normalized_steps, summarize
+from physics_minefield.lab.storage import read_csv
+from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
 
 
 def test_short_da_run_improves_clearly():
@@ -155,5 +151,5 @@ def test_process_pool_and_dask_equal_serial(tmp_path):
     ids=["agent", "trials", "typo", "env-typo", "param-typo", "bp-preset", "size"],
 )
 def test_bad_configurations_name_the_problem(data, message):
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises((ParameterError, MinefieldError), match=message):
         ExperimentConfig.from_dict(data)

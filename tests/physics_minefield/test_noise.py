@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from falcon_core import ParameterError
+from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldEnv
-from physics_minefield.config import ExperimentConfig
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.storage import read_csv
+from physics_minefield.lab.studies.noise_sweep import SWEEP_COLUMNS, noise_sweep
 from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
-from physics_minefield.storage import read_csv
-from physics_minefield.sweep import SWEEP_COLUMNS, noise_sweep
 
 
 def observations(noise: str, seed: int, steps: int = 300) -> np.ndarray:
@@ -86,7 +86,7 @@ def test_dropout_reads_as_nothing_in_range():
     ids=["unknown", "no-level", "p-above-one", "negative", "not-a-number"],
 )
 def test_bad_noise_specs(spec, message):
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises(MinefieldError, match=message):
         MinefieldEnv(noise=spec)
 
 

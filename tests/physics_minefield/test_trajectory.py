@@ -1,7 +1,6 @@
 """The environment step against a recorded trajectory: a faster step must compute the same things."""
 
 import numpy as np
-
 from record_trajectory import PATH, STEPS, replay
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from falcon_core import TDFalcon
 from physics_minefield import MinefieldEnv
-from physics_minefield.recording import VideoSettings, play_episode, record_video
+from physics_minefield.lab.recording import VideoSettings, play_episode, record_video
 from render.draw import VEHICLE, Geometry, draw_scene
 from render.still import save_png
 from render.video import VideoWriter

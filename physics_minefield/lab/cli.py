@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from falcon_core import AgentFileError, ParameterError
-from physics_minefield.config import AGENTS, ENVS, ExperimentConfig, load_toml
+from physics_minefield.lab.config import AGENTS, ENVS, ExperimentConfig, load_toml
 
 #: command-line option -> (section, key) in the configuration
 _ENV_OPTIONS = {
@@ -131,7 +131,7 @@ def build_config(args: argparse.Namespace, defaults: dict | None = None) -> Expe
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    from physics_minefield.experiment import run_experiment
+    from physics_minefield.lab.results import run_experiment
 
     config = build_config(args)
     summary = run_experiment(config, args.out, args.workers, args.dask, args.force, not args.quiet)
@@ -145,8 +145,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> None:
-    from physics_minefield.reproduce import AGENTS as LABELS
-    from physics_minefield.reproduce import reproduce
+    from physics_minefield.lab.studies.reproduce import AGENTS as LABELS
+    from physics_minefield.lab.studies.reproduce import reproduce
 
     labels = tuple(LABELS) if args.agents is None else tuple(a.strip() for a in args.agents.split(","))
     config = build_config(args, {"runs": 10, "trials": 3000})
@@ -154,14 +154,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def _cmd_ablation(args: argparse.Namespace) -> None:
-    from physics_minefield.ablation import ablation
+    from physics_minefield.lab.studies.ablation import ablation
 
     config = build_config(args, {"runs": 10, "trials": 3000, "agent": "da"})
     print(ablation(args.out, config, None, args.workers, args.dask, args.force, not args.quiet))
 
 
 def _cmd_sweep(args: argparse.Namespace) -> None:
-    from physics_minefield.sweep import noise_sweep
+    from physics_minefield.lab.studies.noise_sweep import noise_sweep
 
     try:
         levels = tuple(float(v) for v in args.levels.split(","))
@@ -189,15 +189,16 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> None:
-    from physics_minefield.demo import demo
+    from physics_minefield.lab.demo import demo
 
     print(demo(args.out, args.trials, args.seed, args.episodes, not args.no_video, not args.quiet))
 
 
 def _cmd_video(args: argparse.Namespace) -> None:
     from falcon_core import load_agent
-    from physics_minefield.experiment import make_env, run_trials
-    from physics_minefield.recording import VideoSettings, record_video
+    from physics_minefield.lab.factories import make_env
+    from physics_minefield.lab.recording import VideoSettings, record_video
+    from physics_minefield.lab.trials import run_trials
 
     grid = None
     if args.tile:
@@ -232,8 +233,8 @@ def _cmd_video(args: argparse.Namespace) -> None:
 
 
 def _cmd_snapshot(args: argparse.Namespace) -> None:
-    from physics_minefield.experiment import make_env
-    from physics_minefield.recording import snapshot
+    from physics_minefield.lab.factories import make_env
+    from physics_minefield.lab.recording import snapshot
 
     config = build_config(args)
     print(f"wrote {snapshot(make_env(config), args.out, config.seed, args.px)}")

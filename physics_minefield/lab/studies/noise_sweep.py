@@ -14,11 +14,12 @@ from pathlib import Path
 import numpy as np
 
 from falcon_core import ParameterError, load_agent
-from physics_minefield.config import EnvConfig, ExperimentConfig
-from physics_minefield.experiment import make_env, run_many, to_env_action
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.factories import make_env, to_env_action
+from physics_minefield.lab.results import run_many
+from physics_minefield.lab.stats import interval
+from physics_minefield.lab.storage import atomic_write_csv, read_csv
 from physics_minefield.noise import MODELS
-from physics_minefield.stats import interval
-from physics_minefield.storage import atomic_write_csv, read_csv
 from render.plots import plot_bands
 
 PROTOCOLS = ("train-noisy", "train-clean-test-noisy")

@@ -6,10 +6,10 @@ import math
 import sys
 from pathlib import Path
 
-from physics_minefield.config import ExperimentConfig
-from physics_minefield.experiment import run_many
-from physics_minefield.reproduce import folder_name
-from physics_minefield.storage import atomic_write_text
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.results import run_many
+from physics_minefield.lab.storage import atomic_write_text
+from physics_minefield.lab.studies.reproduce import folder_name
 from render.plots import plot_curves
 
 #: label -> DA parameters; every variant starts from the paper preset

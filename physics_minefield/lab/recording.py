@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from physics_minefield.experiment import to_agent_action, to_env_action
+from physics_minefield.lab.factories import to_agent_action, to_env_action
 from render.draw import draw_scene, end_card
 from render.scene import Scene, interpolate
 from render.still import save_png

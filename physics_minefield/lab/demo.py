@@ -7,11 +7,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from physics_minefield.config import ExperimentConfig
-from physics_minefield.experiment import TRIAL_COLUMNS, make_env, run_trials
-from physics_minefield.recording import VideoSettings, record_video
-from physics_minefield.stats import across_runs, blocks
-from physics_minefield.storage import atomic_write_csv, atomic_write_json, check_writable, versions
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.factories import make_env
+from physics_minefield.lab.recording import VideoSettings, record_video
+from physics_minefield.lab.stats import across_runs, blocks
+from physics_minefield.lab.storage import atomic_write_csv, atomic_write_json, check_writable, versions
+from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
 from render.plots import plot_curves
 
 

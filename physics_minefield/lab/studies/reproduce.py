@@ -7,9 +7,9 @@ import re
 import sys
 from pathlib import Path
 
-from physics_minefield.config import ExperimentConfig
-from physics_minefield.experiment import run_many
-from physics_minefield.storage import atomic_write_text
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.results import run_many
+from physics_minefield.lab.storage import atomic_write_text
 from render.plots import plot_curves
 
 #: label -> (agent, agent parameters) of the paper comparison

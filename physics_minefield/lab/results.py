@@ -1,0 +1,166 @@
+"""Results on disk: the output folder of an experiment, resume, and the summaries over runs.
+
+Each run's files are written atomically as it finishes; running again into the same folder
+skips the runs already there, and refuses a folder that holds another configuration's results.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from falcon_core import ParameterError
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.executors import results
+from physics_minefield.lab.stats import across_runs, blocks, interval, summarize
+from physics_minefield.lab.storage import (
+    atomic_write_bytes,
+    atomic_write_csv,
+    atomic_write_json,
+    check_writable,
+    read_csv,
+    versions,
+)
+from physics_minefield.lab.trials import TRIAL_COLUMNS
+
+BLOCK_COLUMNS = (
+    "run",
+    "block",
+    "first_trial",
+    "last_trial",
+    "trials",
+    "success",
+    "mine",
+    "timeout",
+    "wall",
+    "normalized_steps",
+    "nodes",
+    "us_cycle",
+    "us_agent",
+)
+
+
+class ConfigMismatchError(ParameterError):
+    """An output folder that already holds results of another configuration."""
+
+
+def _comparable(config_dict: dict) -> dict:
+    return {k: v for k, v in config_dict.items() if k != "runs"}
+
+
+def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) -> Path:
+    """Make ``out`` ready for ``config``: refuse another configuration's results unless ``force``."""
+    folder = check_writable(out)
+    existing = folder / "config.json"
+    if existing.exists():
+        try:
+            stored = json.loads(existing.read_text())["config"]
+            # fill fields added since with today's defaults (a new field at its default changes nothing),
+            # but keep the stored resolved parameters: a preset whose values changed is another run
+            previous = ExperimentConfig.from_dict(stored).to_dict()
+            if "resolved_params" in stored:
+                previous["resolved_params"] = stored["resolved_params"]
+        except (json.JSONDecodeError, KeyError, TypeError, ParameterError):
+            previous = None
+        if previous is None or _comparable(previous) != _comparable(config.to_dict()):
+            if not force:
+                raise ConfigMismatchError(
+                    f"--out {out} holds results of a different configuration; choose another --out, "
+                    "or pass --force to discard them"
+                )
+            shutil.rmtree(folder / "runs", ignore_errors=True)
+            for name in ("trials.csv", "blocks.csv", "summary.json"):
+                (folder / name).unlink(missing_ok=True)
+            for stale in folder.glob("agent-run*.npz"):
+                stale.unlink()
+    atomic_write_json(existing, {"config": config.to_dict(), "versions": versions()})
+    return folder
+
+
+def finished_runs(folder: Path, runs: int) -> list[int]:
+    """The runs whose files are already complete in ``folder``."""
+    return [
+        r for r in range(runs) if (folder / "runs" / f"run{r}.csv").exists() and (folder / f"agent-run{r}.npz").exists()
+    ]
+
+
+def run_many(
+    experiments: dict[str, tuple[ExperimentConfig, Path]],
+    workers: int = 1,
+    dask: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> dict[str, dict]:
+    """Run several labelled experiments side by side on one executor; returns each one's summary.
+
+    Each experiment writes into its own folder; finished runs are skipped (and said so).
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"workers={workers!r} is not allowed: expected an integer >= 1")
+    tasks = []
+    for label, (config, out) in experiments.items():
+        folder = prepare_out(config, out, force)
+        done = finished_runs(folder, config.runs)
+        if done and progress:
+            print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
+        tasks += [(label, config.to_dict(), r) for r in range(config.runs) if r not in done]
+    with tqdm(total=len(tasks), desc="runs", unit="run", disable=not progress or not tasks, file=sys.stderr) as bar:
+        for label, result in results(tasks, workers, dask):
+            folder = Path(experiments[label][1])
+            atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
+            atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
+            bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
+            bar.update(1)
+    return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    out: str | Path,
+    workers: int = 1,
+    dask: str | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> dict:
+    """Run every run of ``config`` into ``out`` (skipping finished ones) and write the summaries.
+
+    Writes ``config.json``, per-run files as they finish, then ``trials.csv``, ``blocks.csv``
+    and ``summary.json``; returns the summary.
+    """
+    return run_many({str(out): (config, Path(out))}, workers, dask, force, progress)[str(out)]
+
+
+def load_trials(folder: Path, runs: int) -> list[list[dict]]:
+    """Per-run trial records read back from a results folder."""
+    return [read_csv(folder / "runs" / f"run{r}.csv") for r in range(runs)]
+
+
+def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
+    """Build trials.csv, blocks.csv and summary.json from the per-run files."""
+    per_run = load_trials(folder, config.runs)
+    atomic_write_csv(folder / "trials.csv", TRIAL_COLUMNS, (t for trials in per_run for t in trials))
+    per_run_blocks = [blocks(trials, config.block) for trials in per_run]
+    atomic_write_csv(
+        folder / "blocks.csv",
+        BLOCK_COLUMNS,
+        ({"run": r, **b} for r, bs in enumerate(per_run_blocks) for b in bs),
+    )
+    late = [summarize(trials[-min(len(trials), 1000) :]) for trials in per_run]
+    summary = {
+        "config": config.to_dict(),
+        "versions": versions(),
+        "blocks": across_runs(per_run_blocks),
+        "late_trials": min(config.trials, 1000),
+        "late_success_per_run": [round(s["success"], 4) for s in late],
+        "late": {
+            k: interval([s[k] for s in late]) for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent")
+        },
+        "runs_at_90": sum(s["success"] >= 0.9 for s in late),
+        "overall_success": interval([summarize(trials)["success"] for trials in per_run]),
+    }
+    atomic_write_json(folder / "summary.json", summary)
+    return summary

@@ -1,0 +1,71 @@
+"""The trial loop of the paper's Table 1: sense, act, learn, per step; one record per trial."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from falcon_core import BPQLearner, TDFalcon
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.factories import make_agent, make_env, to_env_action
+
+TRIAL_COLUMNS = ("run", "trial", "outcome", "steps", "shortest_distance", "nodes", "epsilon", "us_cycle", "us_agent")
+
+
+def run_seeds(seed: int, run: int) -> tuple[int, int]:
+    """The environment seed and the agent seed of run ``run``."""
+    env_seed, agent_seed = np.random.SeedSequence([seed, run]).generate_state(2)
+    return int(env_seed), int(agent_seed)
+
+
+def run_trials(
+    config: ExperimentConfig,
+    run: int,
+    progress: Callable[[int], None] | None = None,
+    agent: TDFalcon | BPQLearner | None = None,
+) -> tuple[list[dict], TDFalcon | BPQLearner]:
+    """Train one agent for ``config.trials`` trials and return the per-trial records and the agent."""
+    env_seed, agent_seed = run_seeds(config.seed, run)
+    env = make_env(config)
+    agent = agent if agent is not None else make_agent(config, agent_seed, env)
+    clock = time.perf_counter_ns
+    records = []
+    obs, info = env.reset(seed=env_seed)
+    for trial in range(config.trials):
+        if trial:
+            obs, info = env.reset()
+        agent_ns = cycle_ns = 0
+        while True:
+            t0 = clock()
+            action = agent.act(obs, info.get("action_mask"))
+            t1 = clock()
+            next_obs, reward, terminated, truncated, next_info = env.step(to_env_action(env, action))
+            t2 = clock()
+            done = terminated or truncated
+            agent.learn(obs, action, reward, next_obs, done, None if done else next_info.get("action_mask"))
+            t3 = clock()
+            agent_ns += (t1 - t0) + (t3 - t2)
+            cycle_ns += t3 - t0
+            obs, info = next_obs, next_info
+            if done:
+                break
+        steps = next_info["steps"]
+        records.append(
+            {
+                "run": run,
+                "trial": trial + 1,
+                "outcome": next_info["outcome"],
+                "steps": steps,
+                "shortest_distance": next_info["shortest_distance"],
+                "nodes": agent.n_nodes,
+                "epsilon": round(agent.epsilon, 6),
+                "us_cycle": round(cycle_ns / 1000 / max(steps, 1), 3),
+                "us_agent": round(agent_ns / 1000 / max(steps, 1), 3),
+            }
+        )
+        agent.exploration.step()
+        if progress is not None:
+            progress(1)
+    return records, agent
