@@ -3,20 +3,27 @@
 Imports numpy and the standard library only; works on any vector observation in [0, 1].
 """
 
-from falcon_core.agent import Decision
+import os
+from importlib import metadata
+
+from falcon_core.agent import Agent, Decision
 from falcon_core.backends import NumpyBackendWarning, backend
 from falcon_core.bp_q import BPParameters, BPQLearner
 from falcon_core.errors import ParameterError
 from falcon_core.exploration import EpsilonSchedule
 from falcon_core.fusion_art import Channel, FusionART
-from falcon_core.io import AgentFileError
+from falcon_core.io import AgentFileError, load_archive
 from falcon_core.parameters import FalconParameters
 from falcon_core.presets import PRESETS
 from falcon_core.td_falcon import TDFalcon
 
-__version__ = "0.1.0"
+try:
+    __version__ = metadata.version("td-falcon-minefield")
+except metadata.PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
+    "Agent",
     "AgentFileError",
     "BPParameters",
     "BPQLearner",
@@ -34,11 +41,10 @@ __all__ = [
 ]
 
 
-def load_agent(path: str) -> TDFalcon | BPQLearner:
+def load_agent(path: str | os.PathLike) -> TDFalcon | BPQLearner:
     """Load whichever agent a ``.npz`` file holds (TD-FALCON or the BP baseline)."""
-    try:
-        return TDFalcon.load(path)
-    except AgentFileError as error:
-        if "holds a 'BPQLearner'" not in str(error):
-            raise
-    return BPQLearner.load(path)
+    header, arrays = load_archive(path)
+    classes = {"TDFalcon": TDFalcon, "BPQLearner": BPQLearner}
+    if header.get("class") not in classes:
+        raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a TDFalcon or a BPQLearner")
+    return classes[header["class"]].from_archive(header, arrays)

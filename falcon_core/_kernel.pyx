@@ -198,9 +198,9 @@ cdef class Kernel:
     cdef double gamma[3]
     cdef double rho[3]
     cdef double learning_rate, discount, initial_q, verify_margin, containment, q_floor, window_low, window_high
-    cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window, reward_vigilance
+    cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window
     cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, bounded, sarsa, terminal_direct
-    cdef bint terminal_reward, centre_readout
+    cdef bint terminal_reward
     cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
     # the network (FusionART's arrays)
     cdef readonly int n, capacity
@@ -267,15 +267,13 @@ cdef class Kernel:
         self.use_window = p["q_window"] is not None
         self.window_low = p["q_window"][0] if self.use_window else 0.0
         self.window_high = p["q_window"][1] if self.use_window else 0.0
-        self.reward_vigilance = p["selection_reward_vigilance"]
         self.perfect_mismatch = p["perfect_mismatch"]
         self.lookup_vigilance = p["lookup_vigilance"]
         self.learn_reward_choice = p["learn_reward_choice"]
         self.bounded = p["bounded"]
         self.sarsa = p["td_rule"] == "sarsa"
-        self.terminal_direct = p["terminal_rule"] == "direct"
-        self.terminal_reward = p["terminal_value"] == "reward"
-        self.centre_readout = p["q_readout"] == "centre"
+        self.terminal_direct = p["terminal"] == "direct"
+        self.terminal_reward = p["terminal"] == "bootstrap"
         self.literal = False
         self.inputs = np.zeros(2 * self.d1 + 3 * self.d2)
         self.x1 = _data(self.inputs)
@@ -404,8 +402,6 @@ cdef class Kernel:
 
     # ----------------------------------------------------------------- per-node quantities
     cdef inline double readout(self, int j) noexcept:
-        if self.centre_readout:
-            return 0.5 * ((self.w3[2 * j] + 1.0) - self.w3[2 * j + 1])
         return self.w3[2 * j]
 
     cdef inline double match_of(self, _Cache cache, Py_ssize_t slot, int j) noexcept:
@@ -536,8 +532,6 @@ cdef class Kernel:
                     if fit < self.containment:
                         c = -INFINITY
                         ok = False
-                if self.reward_vigilance and not (self.w3[2 * j] >= self.rho[2]):
-                    ok = False
                 if floor and self.use_q_floor and self.readout(j) < self.q_floor:
                     c = -INFINITY
                     ok = False
@@ -859,7 +853,7 @@ cdef class BPKernel:
         self.learning_rate = p["learning_rate"]
         self.discount = p["discount"]
         self.bounded = p["bounded"]
-        self.terminal_reward = p["terminal_value"] == "reward"
+        self.terminal_reward = p["terminal"] == "bootstrap"
         self.buffers = np.zeros(2 * state_dim + 3 * self.hidden)
         self.s = _data(self.buffers)
         self.s2 = self.s + state_dim

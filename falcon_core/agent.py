@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import os
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -16,6 +17,46 @@ class Decision(NamedTuple):
     node: int | None
     q: float | None
     explored: bool
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """What an experiment relies on of an agent (``TDFalcon`` and ``BPQLearner`` both are one).
+
+    ``act`` chooses (exploring with probability ``epsilon`` when ``explore``), ``learn`` takes
+    one transition and returns the new Q target, ``exploration.step()`` advances the schedule
+    by one trial; ``last_decision`` tells what the last ``act`` did; ``n_nodes`` is the size.
+    """
+
+    state_dim: int
+    exploration: EpsilonSchedule
+    backend: str
+
+    @property
+    def n_nodes(self) -> int: ...
+
+    @property
+    def epsilon(self) -> float: ...
+
+    @property
+    def last_decision(self) -> Decision: ...
+
+    def act(self, state: object, mask: object = None, explore: bool = True) -> object: ...
+
+    def learn(
+        self,
+        state: object,
+        action: object,
+        reward: float,
+        next_state: object,
+        done: bool,
+        next_mask: object = None,
+        next_action: object = None,
+    ) -> float: ...
+
+    def q_value(self, state: object, action: object) -> float: ...
+
+    def save(self, path: str | os.PathLike) -> None: ...
 
 
 class DiscreteAgent:

@@ -26,7 +26,7 @@ class BPParameters:
     learning_rate: float = 1.0  # TD learning rate: the target is Q + rate TD (1: r + discount max Q'), in [0, 1]
     discount: float = 0.9  # TD discount, in [0, 1]
     bounded: bool = False  # bounded target Q + rate TD (1 - Q), as for TD-FALCON (it cannot unlearn a Q near 1)
-    terminal_value: str = "reward"  # max Q(s') at a terminal step: "reward" or "zero"
+    terminal: str = "bootstrap"  # at a terminal step max Q(s') := the reward ("bootstrap") or 0 ("absorbing")
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
@@ -39,8 +39,10 @@ class BPParameters:
         for name in ("learning_rate", "discount", "epsilon_start", "epsilon_floor"):
             check_range(name, getattr(self, name), 0.0, 1.0)
         check_range("epsilon_decay", self.epsilon_decay, 0.0)
-        if self.terminal_value not in ("reward", "zero"):
-            raise fail("terminal_value", self.terminal_value, "'reward' or 'zero'")
+        if self.terminal not in ("bootstrap", "absorbing"):
+            raise fail("terminal", self.terminal, "'bootstrap' or 'absorbing'")
+        if not isinstance(self.bounded, bool):
+            raise fail("bounded", self.bounded, "True or False")
 
 
 class BPQLearner(DiscreteAgent):
@@ -140,7 +142,7 @@ class BPQLearner(DiscreteAgent):
         if not np.isfinite(reward):
             raise fail("reward", reward, "a finite number")
         if done:
-            future = reward if p.terminal_value == "reward" else 0.0
+            future = reward if p.terminal == "bootstrap" else 0.0
         else:
             s2 = self._state(next_state, "next_state")
             future = float(self._forward(s2, np.flatnonzero(self._mask(next_mask, "next_mask")))[0].max())
@@ -221,8 +223,15 @@ class BPQLearner(DiscreteAgent):
     @classmethod
     def load(cls, path: str | os.PathLike) -> BPQLearner:
         """Load a learner saved by ``save``."""
-        header, arrays = load_archive(path, "BPQLearner")
-        agent = cls(header["state_dim"], header["n_actions"], seed=header["seed"], **header["parameters"])
+        return cls.from_archive(*load_archive(path, "BPQLearner"))
+
+    @classmethod
+    def from_archive(cls, header: dict, arrays: dict[str, np.ndarray]) -> BPQLearner:
+        """The learner of an archive's header and arrays (as ``falcon_core.io.load_archive`` reads them)."""
+        params = dict(header["parameters"])
+        if "terminal_value" in params:  # written by version 0.1
+            params["terminal"] = "absorbing" if params.pop("terminal_value") == "zero" else "bootstrap"
+        agent = cls(header["state_dim"], header["n_actions"], seed=header["seed"], **params)
         agent.w1, agent.w2 = arrays["w1"].copy(), arrays["w2"].copy()
         agent._dw1, agent._dw2 = arrays["dw1"].copy(), arrays["dw2"].copy()
         agent._bind()

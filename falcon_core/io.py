@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -35,34 +35,37 @@ def save_archive(path: str | os.PathLike, header: dict, arrays: dict[str, np.nda
 def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
     """Write a file through ``write(handle)`` into a temporary file beside it, then rename it into place.
 
-    The file gets the permissions of a new file under the current umask; on any error the
-    temporary file is removed and ``path`` is left as it was.
+    The temporary file is created with mode 0o666, so the umask gives it the permissions of
+    any new file; on any error it is removed and ``path`` is left as it was.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    while True:
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+            break
+        except FileExistsError:
+            continue
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return target
 
 
-def load_archive(path: str | os.PathLike, expected_class: str) -> tuple[dict, dict[str, np.ndarray]]:
-    """Read an archive written by ``save_archive``, checking its format, version and class."""
+def load_archive(path: str | os.PathLike, expected_class: str | None = None) -> tuple[dict, dict[str, np.ndarray]]:
+    """Read an archive written by ``save_archive``, checking its format, version and (if given) class."""
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
     except FileNotFoundError:
         raise
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
-        raise AgentFileError(f"{path}: not a readable agent archive (truncated or foreign file: {error})") from None
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError):
+        raise AgentFileError(f"{path}: not an agent archive (a truncated, damaged or foreign file)") from None
     if _HEADER not in arrays:
         raise AgentFileError(f"{path}: no header found; this is not an agent saved by falcon_core")
     try:
@@ -77,6 +80,6 @@ def load_archive(path: str | os.PathLike, expected_class: str) -> tuple[dict, di
             f"{path}: format version {version!r} is newer than this package reads ({FORMAT_VERSION}); "
             "upgrade the package"
         )
-    if header.get("class") != expected_class:
+    if expected_class is not None and header.get("class") != expected_class:
         raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a {expected_class!r}")
     return header, arrays

@@ -1,4 +1,8 @@
-"""The parameters of a TD-FALCON agent as one frozen, checked dataclass."""
+"""The parameters of a TD-FALCON agent as one frozen, checked dataclass.
+
+The defaults are what ``TDFalcon(state_dim, n_actions=...)`` runs: direct code access with
+the ``robust`` switches (see ``falcon_core.presets`` for the named sets and what each changes).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from falcon_core.errors import ParameterError, check_choice, check_range
+
+TERMINALS = ("direct", "bootstrap", "absorbing")
+SWITCHES = ("bounded", "perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking")
 
 
 def _triple(name: str, value: object, low: float, high: float | None, low_open: bool = False) -> tuple:
@@ -23,32 +30,30 @@ def _triple(name: str, value: object, low: float, high: float | None, low_open: 
 
 @dataclass(frozen=True)
 class FalconParameters:
-    """Every setting of a TD-FALCON agent (SPEC sections 2 and 5); checked on construction."""
+    """Every setting of a TD-FALCON agent; checked on construction (unknown names are refused by ``build``)."""
 
     alpha: tuple = (0.1, 0.001, 0.001)  # choice parameters (state, action, reward), > 0
     beta: tuple = (1.0, 1.0, 1.0)  # learning rates, in [0, 1]
     gamma: tuple = (1 / 3, 1 / 3, 1 / 3)  # choice contributions, >= 0, not all zero
-    rho: tuple = (0.25, 0.2, 0.5)  # baseline vigilances, in [0, 1]
-    learning_rate: float = 0.5  # TD learning rate alpha of eq 10, in [0, 1]
-    discount: float = 0.9  # TD discount gamma of eq 10, in [0, 1]
+    rho: tuple = (0.25, 0.2, 0.75)  # baseline vigilances, in [0, 1]
+    learning_rate: float = 0.5  # TD learning rate alpha of the Q update, in [0, 1]
+    discount: float = 0.9  # TD discount gamma, in [0, 1]
     initial_q: float = 0.5  # Q of a state-action pair nothing is known about, in [0, 1]
-    td_rule: str = "q"  # "q" (Q-learning, max over next actions) or "sarsa"
-    bounded: bool = True  # bounded update Q + a TD (1 - Q) (eq 10), else Q + a TD
-    terminal_value: str = "reward"  # max Q(s') at a terminal step: "reward" (1 at the goal) or "zero"
-    terminal_rule: str = "bootstrap"  # at a terminal step: "bootstrap" (eq 10 with terminal_value) or
-    #   "direct" (Q := the terminal reward, as the reference code's Java port does)
-    learn_reward_choice: bool = True  # reward channel in the learning choice (the Java port: False)
-    lookup_vigilance: bool = True  # state and action vigilance in Q look-ups (the Java port: False)
-    complement_state: Any = "all"  # which raw state entries to complement-code: "all", "none", indices
-    verify_margin: float | None = None  # DA verification margin d, >= 0; None switches it off
-    verify_tracking: bool = True  # a verification reset raises the state vigilance (match tracking);
-    #   False: the rejected node only leaves the competition
-    containment: float | None = None  # DA containment threshold c, in [0, 1]; None switches it off
-    q_window: tuple | None = None  # (low, high) resonance window on target - read-out; None: off
-    selection_reward_vigilance: bool = False  # check rho[reward] on the winner during DA selection
-    selection_q_floor: float | None = None  # DA selection skips nodes whose Q is below this; None: off
-    perfect_mismatch: bool = False  # reference code: stop on a reset node with state match 1
-    q_readout: str = "lower"  # Q of a node: "lower" (w3[0]) or "centre" of its reward box
+    td_rule: str = "q"  # "q" (Q-learning: max over next actions) or "sarsa" (the next action taken)
+    bounded: bool = True  # bounded update Q + a TD (1 - Q), else Q + a TD; both clipped to [0, 1]
+    terminal: str = "direct"  # at a terminal step: "direct" (Q := the reward), "bootstrap" (TD step with
+    #   max Q(s') := the reward: 1 at a goal) or "absorbing" (TD step with max Q(s') := 0)
+    learn_reward_choice: bool = True  # reward channel in the choice of the node to learn into
+    lookup_vigilance: bool = True  # state and action vigilance in Q look-ups
+    complement_state: Any = "all"  # raw state entries to complement-code: "all", "none" or indices
+    verify_margin: float | None = 0.25  # DA: reject a candidate whose proposed action's looked-up Q is below
+    #   its own Q minus this, >= 0; None: no verification
+    verify_tracking: bool = True  # DA: a verification reset raises the state vigilance (match tracking)
+    containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
+    #   in [0, 1]; None: every node competes
+    q_window: tuple | None = (-0.10, 0.20)  # (low, high): a node learns a target only within this of its Q
+    selection_q_floor: float | None = None  # DA: nodes whose Q is below this do not compete; None: off
+    perfect_mismatch: bool = False  # learning stops at a reset node with a perfect state match, overwriting it
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
@@ -70,38 +75,37 @@ class FalconParameters:
                 f"epsilon_start={self.epsilon_start!r}"
             )
         check_choice("td_rule", self.td_rule, ("q", "sarsa"))
-        check_choice("terminal_value", self.terminal_value, ("reward", "zero"))
-        check_choice("terminal_rule", self.terminal_rule, ("bootstrap", "direct"))
-        check_choice("q_readout", self.q_readout, ("lower", "centre"))
-        for name in (
-            "bounded",
-            "selection_reward_vigilance",
-            "perfect_mismatch",
-            "learn_reward_choice",
-            "lookup_vigilance",
-        ):
-            check_choice(name, getattr(self, name), (True, False))
-        if self.verify_margin is not None:
-            set_(self, "verify_margin", check_range("verify_margin", self.verify_margin, 0.0, 1.0))
-        if self.containment is not None:
-            set_(self, "containment", check_range("containment", self.containment, 0.0, 1.0))
-        if self.selection_q_floor is not None:
-            set_(self, "selection_q_floor", check_range("selection_q_floor", self.selection_q_floor, 0.0, 1.0))
+        check_choice("terminal", self.terminal, TERMINALS)
+        for name in SWITCHES:
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise ParameterError(f"{name}={value!r} is not allowed: expected True or False")
+        for name in ("verify_margin", "containment", "selection_q_floor"):
+            if getattr(self, name) is not None:
+                set_(self, name, check_range(name, getattr(self, name), 0.0, 1.0))
         if self.q_window is not None:
-            window = tuple(self.q_window)
+            try:
+                window = tuple(self.q_window)
+            except TypeError:
+                window = ()
             if len(window) != 2:
-                raise ParameterError(f"q_window={self.q_window!r} is not allowed: expected (low, high)")
+                raise ParameterError(f"q_window={self.q_window!r} is not allowed: expected (low, high) or None")
             low = check_range("q_window[low]", window[0], -1.0, 0.0)
             high = check_range("q_window[high]", window[1], 0.0, 1.0)
             set_(self, "q_window", (low, high))
         if not isinstance(self.complement_state, str) and self.complement_state is not None:
-            set_(self, "complement_state", tuple(int(i) for i in self.complement_state))
+            try:
+                set_(self, "complement_state", tuple(int(i) for i in self.complement_state))
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"complement_state={self.complement_state!r} is not allowed: expected 'all', 'none' or indices"
+                ) from None
 
     @classmethod
     def build(cls, preset: dict, overrides: dict) -> FalconParameters:
-        """Merge a preset with user overrides, refusing unknown names."""
+        """Merge a preset (differences from the defaults) with user overrides, refusing unknown names."""
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(overrides) - known)
+        unknown = sorted((set(overrides) | set(preset)) - known)
         if unknown:
             raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
         return cls(**{**preset, **overrides})
@@ -113,3 +117,34 @@ class FalconParameters:
             value = getattr(self, f.name)
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
+
+    def check_mode(self, selection: str, continuous: bool) -> None:
+        """Refuse a switch that would have no effect in this mode (action enumeration, continuous actions)."""
+        direct_only = {"verify_margin": None, "containment": None, "selection_q_floor": None}
+        if selection == "enumerate":
+            for name, off in direct_only.items():
+                if getattr(self, name) != off:
+                    raise ParameterError(
+                        f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
+                        f"direct-access search): set {name}=None, or use selection='direct'"
+                    )
+        if continuous and self.verify_margin is not None:
+            raise ParameterError(
+                f"verify_margin={self.verify_margin!r} has no effect with continuous actions (verification looks up "
+                "the proposed discrete action's Q): set verify_margin=None"
+            )
+        if self.verify_margin is None and not self.verify_tracking:
+            raise ParameterError(
+                "verify_tracking=False has no effect without verification: set verify_margin, or leave verify_tracking"
+            )
+
+
+def upgrade_parameters(saved: dict) -> dict:
+    """Parameters saved by version 0.1 in today's names (its two terminal settings became one)."""
+    params = dict(saved)
+    rule, value = params.pop("terminal_rule", None), params.pop("terminal_value", None)
+    if rule is not None or value is not None:
+        params["terminal"] = "direct" if rule == "direct" else ("absorbing" if value == "zero" else "bootstrap")
+    for dead in ("selection_reward_vigilance", "q_readout"):
+        params.pop(dead, None)
+    return params

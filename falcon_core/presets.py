@@ -1,92 +1,60 @@
-"""Named parameter sets of TD-FALCON: the paper's, the reference code's, and this package's best.
+"""Named parameter sets of TD-FALCON, each written as its differences from ``FalconParameters()``.
 
-A preset is only a dict of parameter values; every entry can also be set on its own.
+- ``robust``: the defaults. Direct code access with verification, containment gating, a
+  resonance window and the direct terminal Q (what each does: ``FalconParameters``).
+- ``paper``: direct code access exactly as the IJCAI 2007 paper describes it, with its
+  section-4 parameters. The paper complement-codes only the sonar part of its state; a caller
+  that wants the same passes those indices as ``complement_state`` (nothing is complement-coded
+  by default, since the preset cannot know the layout of another task's state).
+- ``reference``: action enumeration as in the authors' released simulator: choice parameters
+  0.1, the reward channel left out of the learning choice, look-ups without vigilance.
+- ``continuous``: direct code access over a continuous action channel.
+
+A preset is only a dict of values; every entry can also be set on its own.
 """
 
 from __future__ import annotations
 
 from types import MappingProxyType
 
-THIRD = 1.0 / 3.0
+from falcon_core.errors import ParameterError
 
-#: The sonar part of the minefield's 13-value state (5 readings, then 8 bearing values).
-MINEFIELD_SONAR = (0, 1, 2, 3, 4)
+_PAPER = {
+    "rho": (0.25, 0.2, 0.5),
+    "terminal": "bootstrap",
+    "complement_state": "none",
+    "verify_margin": None,
+    "containment": None,
+    "q_window": None,
+}
 
 PRESETS = MappingProxyType(
     {
-        # SPEC section 2 read literally: DA with the paper's section-4 parameters.
-        "paper": MappingProxyType(
-            {
-                "alpha": (0.1, 0.001, 0.001),
-                "beta": (1.0, 1.0, 1.0),
-                "gamma": (THIRD, THIRD, THIRD),
-                "rho": (0.25, 0.2, 0.5),
-                "complement_state": MINEFIELD_SONAR,
-                "verify_margin": None,
-                "containment": None,
-                "q_window": None,
-                "selection_reward_vigilance": False,
-            }
-        ),
-        # SPEC section 5's best variant (complement-coded bearing, verification d = 0.25,
-        # containment gating c = 0.95, reward vigilance 0.75, the two-sided window) with the
-        # reference code's terminal rule: Q := 1 at the target and 0 on a mine. A mine hit is then
-        # a clearly worse target, learned into a specific node, which verification then uses to
-        # reset a general high-Q node proposing the same move. 10 runs x 3000 trials, seed 0:
-        # 98.5% (worst 92.4%) with 44 nodes, against 93.2% (worst 76.8%) and 67 nodes with the
-        # bootstrapped terminal step of SPEC section 2.
-        "robust": MappingProxyType(
-            {
-                "terminal_rule": "direct",
-                "alpha": (0.1, 0.001, 0.001),
-                "beta": (1.0, 1.0, 1.0),
-                "gamma": (THIRD, THIRD, THIRD),
-                "rho": (0.25, 0.2, 0.75),
-                "complement_state": "all",
-                "verify_margin": 0.25,
-                "containment": 0.95,
-                "q_window": (-0.10, 0.20),
-                "selection_reward_vigilance": False,
-            }
-        ),
-        # DA with a continuous action channel: the robust preset without verification (it is
-        # defined for discrete actions), and a high action vigilance so that a node's action box
-        # stays narrow (width <= 0.05 of the range: 9 degrees of steering). Chosen on the continuous
-        # world (3000 trials; one seed: rho2 0.8 44%, 0.9 29%, 0.95 72% in trials 2501-3000; five
-        # seeds: rho (0.25, 0.95) 69.6%, (0.25, 0.97) 71.5% with 530 nodes, (0.3, 0.95) 70.5% with 300).
-        "continuous": MappingProxyType(
-            {
-                "alpha": (0.1, 0.001, 0.001),
-                "beta": (1.0, 1.0, 1.0),
-                "gamma": (THIRD, THIRD, THIRD),
-                "rho": (0.3, 0.95, 0.75),
-                "complement_state": "all",
-                "verify_margin": None,
-                "containment": 0.95,
-                "q_window": (-0.10, 0.20),
-                "selection_reward_vigilance": False,
-            }
-        ),
-        # The reference code's action-enumeration defaults, with its Java port's search: the
-        # reward channel left out of the learning choice, and look-ups that take the choice
-        # winner without a vigilance test. Without the first, AE collapses into a few general
-        # nodes whose Q sinks to 0 (about 25% success); with both it reaches 96% with ~700 nodes.
+        "robust": MappingProxyType({}),
+        "paper": MappingProxyType(_PAPER),
         "reference": MappingProxyType(
             {
+                **_PAPER,
+                "alpha": (0.1, 0.1, 0.1),
+                "rho": (0.2, 0.2, 0.5),
                 "learn_reward_choice": False,
                 "lookup_vigilance": False,
-                "alpha": (0.1, 0.1, 0.1),
-                "beta": (1.0, 1.0, 1.0),
-                "gamma": (THIRD, THIRD, THIRD),
-                "rho": (0.2, 0.2, 0.5),
-                "complement_state": MINEFIELD_SONAR,
-                "verify_margin": None,
-                "containment": None,
-                "q_window": None,
-                "selection_reward_vigilance": False,
             }
         ),
+        "continuous": MappingProxyType({"rho": (0.3, 0.95, 0.75), "terminal": "bootstrap", "verify_margin": None}),
     }
 )
 
-DEFAULT_PRESET = {"direct": "robust", "enumerate": "reference"}
+
+def default_preset(selection: str, continuous: bool) -> str:
+    """The preset an agent runs when none is named: the one place this is decided."""
+    if continuous:
+        return "continuous"
+    return "robust" if selection == "direct" else "reference"
+
+
+def preset_values(name: str) -> dict:
+    """The differences from the defaults that preset ``name`` makes, refusing unknown names."""
+    if name not in PRESETS:
+        raise ParameterError(f"preset={name!r} is not allowed: expected one of {', '.join(map(repr, PRESETS))}")
+    return dict(PRESETS[name])

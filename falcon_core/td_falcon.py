@@ -16,8 +16,8 @@ from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
 from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
-from falcon_core.parameters import FalconParameters
-from falcon_core.presets import DEFAULT_PRESET, PRESETS
+from falcon_core.parameters import FalconParameters, upgrade_parameters
+from falcon_core.presets import default_preset, preset_values
 
 STATE, ACTION, REWARD = 0, 1, 2
 _GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest reward
@@ -67,17 +67,10 @@ class TDFalcon(DiscreteAgent):
             )
         self.n_actions = None if self.continuous else check_int("n_actions", n_actions, 1)
         self.action_dim = check_int("action_dim", action_dim, 1) if self.continuous else None
-        default = "continuous" if self.continuous else DEFAULT_PRESET[self.selection]
-        self.preset = preset if preset is not None else default
-        if self.preset not in PRESETS:
-            raise fail("preset", preset, "one of " + ", ".join(repr(p) for p in PRESETS))
-        self.params = FalconParameters.build(dict(PRESETS[self.preset]), parameters)
+        self.preset = default_preset(self.selection, self.continuous) if preset is None else preset
+        self.params = FalconParameters.build(preset_values(self.preset), parameters)
         p = self.params
-        if self.continuous and p.verify_margin is not None:
-            raise ParameterError(
-                "verify_margin is only defined for discrete actions (it looks up the proposed action's Q); "
-                "set verify_margin=None with action_dim"
-            )
+        p.check_mode(self.selection, self.continuous)
         self._init_agent(seed, p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         action_width = self.action_dim if self.continuous else self.n_actions
         if not isinstance(p.complement_state, str) and p.complement_state is not None:
@@ -179,8 +172,9 @@ class TDFalcon(DiscreteAgent):
     ) -> float:
         """Learn one transition by the TD rule (eq 10) and return the new Q(state, action).
 
-        At a terminal step (``done``) max Q(s') is the reward itself under
-        ``terminal_value="reward"`` (1 on reaching the goal), else 0. SARSA needs ``next_action``.
+        At a terminal step (``done``) the ``terminal`` setting decides: Q := the reward
+        ("direct"), or a TD step with max Q(s') := the reward ("bootstrap") or 0 ("absorbing").
+        SARSA needs ``next_action``.
         """
         if self._kernel is not None:
             return self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
@@ -191,12 +185,12 @@ class TDFalcon(DiscreteAgent):
         if not np.isfinite(reward):
             raise fail("reward", reward, "a finite number")
         q = self._q_coded(x1, x2)
-        if done and p.terminal_rule == "direct":
+        if done and p.terminal == "direct":
             q_new = min(1.0, max(0.0, reward))
             self._learn(x1, x2, q_new)
             return q_new
         if done:
-            future = reward if p.terminal_value == "reward" else 0.0
+            future = reward if p.terminal == "bootstrap" else 0.0
         else:
             y1 = self._code_state(next_state, "next_state")
             if p.td_rule == "sarsa":
@@ -259,8 +253,6 @@ class TDFalcon(DiscreteAgent):
             choice[~ok] = -np.inf
         else:
             ok = np.ones(n + 1, dtype=bool)
-        if p.selection_reward_vigilance:
-            ok &= art.weights(REWARD)[:, 0] >= p.rho[REWARD]
         if floor and p.selection_q_floor is not None:
             known_bad = self._readout() < p.selection_q_floor  # left out of the competition, not reset
             known_bad[n] = False
@@ -442,10 +434,8 @@ class TDFalcon(DiscreteAgent):
         return coded
 
     def _readout(self) -> np.ndarray:
-        w3 = self.art.weights(REWARD)
-        if self.params.q_readout == "lower":
-            return w3[:, 0]
-        return 0.5 * (w3[:, 0] + 1.0 - w3[:, 1])
+        """Every node's Q: the lower edge of its reward box, w3[0]."""
+        return self.art.weights(REWARD)[:, 0]
 
     def _box_centre(self, w2: np.ndarray) -> np.ndarray:
         d = self.action_dim
@@ -481,8 +471,12 @@ class TDFalcon(DiscreteAgent):
     @classmethod
     def load(cls, path: str | os.PathLike) -> TDFalcon:
         """Load an agent saved by ``save``; it makes exactly the decisions the saved one would."""
-        header, arrays = load_archive(path, "TDFalcon")
-        params = dict(header["parameters"])
+        return cls.from_archive(*load_archive(path, "TDFalcon"))
+
+    @classmethod
+    def from_archive(cls, header: dict, arrays: dict[str, np.ndarray]) -> TDFalcon:
+        """The agent of an archive's header and arrays (as ``falcon_core.io.load_archive`` reads them)."""
+        params = upgrade_parameters(header["parameters"])
         for name in ("alpha", "beta", "gamma", "rho", "q_window"):
             if params.get(name) is not None:
                 params[name] = tuple(params[name])

@@ -8,6 +8,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from render.errors import RenderError
 from render.scene import Scene
 
 # RGB colours of the frame
@@ -23,6 +24,8 @@ HUD_TEXT = (240, 240, 240)
 OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
 _SHIFT = 4  # fractional bits of OpenCV's sub-pixel coordinates
 _ONE = 1 << _SHIFT
+
+MIN_FRAME, MAX_FRAME = 64, 4096  # pixels a side of one episode's frame
 
 
 class Geometry:
@@ -84,8 +87,10 @@ def _static_layer(cells: int, mines: tuple, mine_radius: float, target: tuple, s
 
 def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
     """Draw ``scene`` into a new ``(size, size, 3)`` RGB ``uint8`` frame."""
-    if not isinstance(size, int) or size < 64 or size % 2:
-        raise ValueError(f"size={size!r} is not allowed: expected an even number of pixels >= 64")
+    if not isinstance(size, int) or not MIN_FRAME <= size <= MAX_FRAME or size % 2:
+        raise RenderError(
+            f"size={size!r} is not allowed: expected an even number of pixels in [{MIN_FRAME}, {MAX_FRAME}]"
+        )
     g = Geometry(scene.size, size)
     frame = _static_layer(scene.size, tuple(scene.mines), scene.mine_radius, scene.target, size).copy()
     if len(scene.trail) > 1:

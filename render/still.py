@@ -8,20 +8,21 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from render.files import publish, temporary_beside
+from render.errors import RenderError
+from render.files import check_folder, publish, temporary_beside
 
 
 def save_png(frame: np.ndarray, path: str | os.PathLike) -> Path:
     """Write an RGB ``uint8`` frame to ``path`` (a ``.png``) through a temporary file and a rename."""
     target = Path(path)
     if target.suffix.lower() != ".png":
-        raise ValueError(f"path={str(path)!r} is not allowed: expected a file name ending in .png")
+        raise RenderError(f"path={str(path)!r} is not allowed: expected a file name ending in .png")
     if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-        raise ValueError(f"frame must be an (height, width, 3) uint8 RGB array, got {frame.shape} {frame.dtype}")
+        raise RenderError(f"frame must be an (height, width, 3) uint8 RGB array, got {frame.shape} {frame.dtype}")
     ok, data = cv2.imencode(".png", np.ascontiguousarray(frame[..., ::-1]))
     if not ok:
         raise RuntimeError("OpenCV could not encode the PNG")
-    target.parent.mkdir(parents=True, exist_ok=True)
+    check_folder(target)
     tmp = temporary_beside(target, ".png")
     try:
         tmp.write_bytes(data.tobytes())

@@ -12,7 +12,8 @@ from types import TracebackType
 
 import numpy as np
 
-from render.files import publish, temporary_beside
+from render.errors import RenderError
+from render.files import check_folder, publish, temporary_beside
 
 FORMATS = {".mp4": "H.264 via imageio-ffmpeg", ".webm": "VP8 via OpenCV", ".avi": "MJPG via OpenCV"}
 
@@ -24,19 +25,15 @@ class VideoWriter:
         self.path = Path(path)
         self.suffix = self.path.suffix.lower()
         if self.suffix not in FORMATS:
-            raise ValueError(
+            raise RenderError(
                 f"path={str(path)!r}: extension {self.path.suffix or '(none)'!r} is not allowed: expected one of "
                 + ", ".join(f"{k} ({v})" for k, v in FORMATS.items())
             )
         if not (isinstance(fps, (int, float)) and 0 < fps <= 240):
-            raise ValueError(f"fps={fps!r} is not allowed: expected a number in (0, 240]")
+            raise RenderError(f"fps={fps!r} is not allowed: expected a number in (0, 240]")
         if size is not None:
             _check_size(size)
-        parent = self.path.parent if str(self.path.parent) else Path(".")
-        if not parent.is_dir():
-            raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise ValueError(f"path={str(path)!r}: folder {str(parent)!r} is not writable")
+        check_folder(self.path)
         self._tmp = temporary_beside(self.path, self.suffix)
         self.fps = float(fps)
         self.size = size  # (width, height), fixed by the first frame when None
@@ -67,12 +64,12 @@ class VideoWriter:
             fourcc = cv2.VideoWriter_fourcc(*("VP80" if self.suffix == ".webm" else "MJPG"))
             self._sink = cv2.VideoWriter(str(self._tmp), fourcc, self.fps, (width, height))
             if not self._sink.isOpened():
-                raise RuntimeError(f"OpenCV could not open a {self.suffix} writer for {self.path}")
+                raise RenderError(f"OpenCV could not open a {self.suffix} writer for {self.path}")
 
     def write(self, frame: np.ndarray) -> None:
         """Append one ``(height, width, 3)`` RGB ``uint8`` frame."""
         if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-            raise ValueError(
+            raise RenderError(
                 f"frame must be an (height, width, 3) uint8 RGB array, got "
                 f"{getattr(frame, 'shape', None)} {getattr(frame, 'dtype', type(frame).__name__)}"
             )
@@ -81,24 +78,37 @@ class VideoWriter:
             _check_size((width, height))
             self.size = (width, height)
         if (width, height) != tuple(self.size):
-            raise ValueError(f"frame is {width}x{height}, expected {self.size[0]}x{self.size[1]} like the others")
-        if self._sink is None:
-            self._open(width, height)
-        if self.suffix == ".mp4":
-            self._sink.send(np.ascontiguousarray(frame))
-        else:
-            self._sink.write(np.ascontiguousarray(frame[..., ::-1]))
+            raise RenderError(f"frame is {width}x{height}, expected {self.size[0]}x{self.size[1]} like the others")
+        try:
+            if self._sink is None:
+                self._open(width, height)
+            if self.suffix == ".mp4":
+                self._sink.send(np.ascontiguousarray(frame))
+            else:
+                self._sink.write(np.ascontiguousarray(frame[..., ::-1]))
+        except (OSError, RuntimeError) as error:
+            self.abort()
+            raise RenderError(f"could not write {self.path}: {self._named(error)}") from None
         self.frames += 1
+
+    def _named(self, error: BaseException) -> str:
+        """An encoder's message with its temporary file named as the file the caller asked for."""
+        return str(error).replace(str(self._tmp), str(self.path))
 
     def close(self) -> Path:
         """Finish the file and move it into place; returns its path."""
         if self._sink is None:
             self._tmp.unlink(missing_ok=True)
-            raise ValueError(f"no frames were written: {self.path} was not created")
-        if self.suffix == ".mp4":
-            self._sink.close()
-        else:
-            self._sink.release()
+            raise RenderError(f"no frames were written: {self.path} was not created")
+        try:
+            if self.suffix == ".mp4":
+                self._sink.close()
+            else:
+                self._sink.release()
+        except (OSError, RuntimeError) as error:
+            self._sink = None
+            self.abort()
+            raise RenderError(f"could not finish {self.path}: {self._named(error)}") from None
         self._sink = None
         return publish(self._tmp, self.path)
 
@@ -124,10 +134,15 @@ class VideoWriter:
             self.abort()
 
 
+MAX_SIDE = 8192  # pixels: the largest frame side (a tiled video of several 4096-pixel episodes fits)
+
+
 def _check_size(size: tuple[int, int]) -> None:
     width, height = size
-    if width < 16 or height < 16 or width % 2 or height % 2:
-        raise ValueError(f"frame size {width}x{height} is not allowed: expected even width and height >= 16")
+    if not (16 <= width <= MAX_SIDE and 16 <= height <= MAX_SIDE) or width % 2 or height % 2:
+        raise RenderError(
+            f"frame size {width}x{height} is not allowed: expected even width and height in [16, {MAX_SIDE}]"
+        )
 
 
 def tile(frames: list[np.ndarray], rows: int, cols: int) -> np.ndarray:

@@ -1,41 +1,39 @@
-"""The ``minefield`` command: a thin layer over the library functions of ``physics_minefield``."""
+"""The minefield command: each subcommand calls one library function of the lab with the same arguments."""
 
 from __future__ import annotations
 
 import argparse
 import ast
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from falcon_core import AgentFileError, ParameterError
+from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import AGENTS, ENVS, ExperimentConfig, load_toml
+from physics_minefield.lab.executors import Execution, StopRequested
+from render.errors import RenderError
 
-#: command-line option -> (section, key) in the configuration
+#: the errors that mean "bad input": one line and exit code 2 (anything else keeps its traceback)
+USER_ERRORS = (ParameterError, MinefieldError, AgentFileError, RenderError, OSError)
+DESCRIPTION = (
+    "TD-FALCON with direct code access on a pymunk minefield: train agents, reproduce the paper's "
+    "figures, run the ablation and noise studies, and record episode videos off-screen."
+)
+
+#: command-line option -> key of the environment configuration
 _ENV_OPTIONS = {
-    "controller": "controller",
-    "bearing": "bearing",
     "env": "kind",
     "size": "size",
     "mines": "n_mines",
     "max_steps": "max_steps",
     "reward": "reward_scheme",
-    "sonar": "sonar_mode",
     "noise": "noise",
+    "sonar": "sonar_mode",
+    "controller": "controller",
+    "bearing": "bearing",
 }
-_PARAM_OPTIONS = (
-    "preset",
-    "alpha",
-    "beta",
-    "gamma",
-    "rho",
-    "learning_rate",
-    "discount",
-    "initial_q",
-    "epsilon_start",
-    "epsilon_decay",
-    "epsilon_floor",
-)
+_FLOAT_PARAMS = ("learning_rate", "discount", "initial_q", "epsilon_start", "epsilon_decay", "epsilon_floor")
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -59,82 +57,136 @@ def _param(text: str) -> tuple[str, object]:
     return key.strip(), parsed
 
 
-def _experiment_options(parser: argparse.ArgumentParser, agent: bool = True) -> None:
-    group = parser.add_argument_group("experiment (override --config)")
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: expected an integer >= 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= 0") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: expected an integer >= 0")
+    return value
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (the usage is one --help away)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# ------------------------------------------------------------------------------- option groups
+def _experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: bool) -> None:
+    group = parser.add_argument_group("experiment (values given here override --config)")
     if agent:
-        group.add_argument("--agent", choices=AGENTS, default=None, help="da, ae or bp (default da)")
-    group.add_argument("--trials", type=int, default=None, help="trials a run (default 3000)")
-    group.add_argument("--runs", type=int, default=None, help="independent runs (default 1)")
-    group.add_argument("--seed", type=int, default=None, help="base seed (default 0)")
-    group.add_argument("--block", type=int, default=None, help="trials a summary block (default 200)")
-    group.add_argument("--config", metavar="FILE", help="TOML file with the same keys as config.json")
+        group.add_argument("--agent", choices=AGENTS, help=f"da, ae or bp (default {defaults['agent']})")
+    group.add_argument("--trials", type=_positive, help=f"trials a run (default {defaults['trials']})")
+    group.add_argument("--runs", type=_positive, help=f"independent runs (default {defaults['runs']})")
+    group.add_argument("--seed", type=_seed, help="base seed; run r draws its seeds from (seed, r) (default 0)")
+    group.add_argument("--block", type=_positive, help="trials a summary block (default 200)")
+    group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
+
+
+def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True) -> None:
     env = parser.add_argument_group("environment")
-    env.add_argument("--env", choices=ENVS, default=None, help="discrete (Minefield-v0) or continuous")
-    env.add_argument("--size", type=int, default=None, help="cells a side (default 16)")
-    env.add_argument("--mines", type=int, default=None, help="mines (default 10)")
-    env.add_argument("--max-steps", type=int, default=None, help="decisions before a time-out (default 30)")
-    env.add_argument("--reward", choices=("delayed", "immediate"), default=None)
-    env.add_argument("--sonar", choices=("grid", "continuous"), default=None)
-    env.add_argument("--noise", default=None, metavar="SPEC", help="e.g. sonar_gauss=0.5,bearing_flip=0.1")
-    env.add_argument("--controller", choices=("steering", "moves"), default=None, help="continuous world only")
-    env.add_argument("--bearing", choices=("octant", "fine", "continuous"), default=None, help="continuous world only")
-    params = parser.add_argument_group("agent parameters")
-    params.add_argument("--preset", default=None, help="paper, robust or reference (TD-FALCON)")
+    env.add_argument("--env", choices=ENVS, help="discrete (Minefield-v0) or continuous (default discrete)")
+    env.add_argument("--size", type=int, help="cells a side (default 16)")
+    env.add_argument("--mines", type=int, help="mines (default 10)")
+    if not fields:
+        return
+    env.add_argument("--max-steps", type=int, help="decisions before a time-out (default 30)")
+    env.add_argument("--reward", choices=("delayed", "immediate"), help="reward scheme (default delayed)")
+    if noise:
+        env.add_argument("--noise", metavar="SPEC", help="sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1")
+    env.add_argument("--sonar", choices=("grid", "continuous"), help="discrete world: sonar rounding (default grid)")
+    env.add_argument("--controller", choices=("steering", "moves"), help="continuous world (default steering)")
+    env.add_argument("--bearing", choices=("octant", "fine", "continuous"), help="continuous world (default octant)")
+
+
+def _agent_options(parser: argparse.ArgumentParser) -> None:
+    params = parser.add_argument_group("agent parameters (TD-FALCON; --param for any other)")
+    params.add_argument("--preset", help="paper, robust, reference or continuous (default: by agent and world)")
     for name in ("alpha", "beta", "gamma", "rho"):
-        params.add_argument(f"--{name}", type=_triple, default=None, metavar="S,A,R")
-    for name in ("learning_rate", "discount", "initial_q", "epsilon_start", "epsilon_decay", "epsilon_floor"):
-        params.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, default=None)
-    params.add_argument("--perfect-mismatch", action="store_true", default=None, help="reference-code switch")
+        params.add_argument(f"--{name}", type=_triple, metavar="S,A,R", help=f"{name} per channel")
+    for name in _FLOAT_PARAMS:
+        params.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float)
     params.add_argument(
         "--param",
         type=_param,
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="any other agent parameter, e.g. verify_margin=0.25 (repeatable)",
+        help="any agent parameter, e.g. verify_margin=0.25 or terminal='bootstrap' (repeatable)",
     )
 
 
 def _run_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", required=True, help="results folder")
-    parser.add_argument("--workers", type=int, default=1, help="local processes for independent runs")
-    parser.add_argument("--dask", metavar="ADDRESS", default=None, help="run on a Dask cluster (extra 'cluster')")
-    parser.add_argument("--force", action="store_true", help="discard results of another configuration in --out")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    group = parser.add_argument_group("execution")
+    group.add_argument("--out", required=True, help="results folder (a rerun resumes where it stopped)")
+    group.add_argument("--workers", type=_positive, default=1, help="local processes for the runs (default 1)")
+    group.add_argument("--dask", metavar="ADDRESS", help="run on a Dask scheduler (extra 'cluster')")
+    group.add_argument("--force", action="store_true", help="discard results of another configuration in --out")
+    group.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def build_config(args: argparse.Namespace, defaults: dict | None = None) -> ExperimentConfig:
-    """The configuration from built-in defaults, then ``--config``, then explicit options."""
-    data: dict = dict(defaults or {})
+def _execution(args: argparse.Namespace) -> Execution:
+    return Execution(workers=args.workers, dask=args.dask, force=args.force, progress=not args.quiet)
+
+
+def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) -> ExperimentConfig:
+    """The configuration from the command's defaults, then ``--config``, then explicit options."""
+    data: dict = {k: v for k, v in defaults.items() if k in ("agent", "trials", "runs", "seed", "block")}
     if getattr(args, "config", None):
         loaded = load_toml(args.config)
+        if study and ({"agent", "params"} & set(loaded)):
+            raise ParameterError(
+                f"--config {args.config}: this study sets the agents and their parameters itself; "
+                "remove 'agent' and [params] from the file"
+            )
         data.update({k: v for k, v in loaded.items() if k not in ("env", "params")})
-        data["env"] = {**data.get("env", {}), **loaded.get("env", {})}
-        data["params"] = {**data.get("params", {}), **loaded.get("params", {})}
+        data["env"] = loaded.get("env", {})
+        data["params"] = loaded.get("params", {})
     for key in ("agent", "trials", "runs", "seed", "block"):
         if getattr(args, key, None) is not None:
             data[key] = getattr(args, key)
+    if not isinstance(data.get("env", {}), dict) or not isinstance(data.get("params", {}), dict):
+        return ExperimentConfig.from_dict(data)  # refuses a non-table env or params with its own message
     env = dict(data.get("env", {}))
     for option, key in _ENV_OPTIONS.items():
         if getattr(args, option, None) is not None:
             env[key] = getattr(args, option)
     data["env"] = env
     params = dict(data.get("params", {}))
-    for key in _PARAM_OPTIONS:
+    for key in ("preset", "alpha", "beta", "gamma", "rho", *_FLOAT_PARAMS):
         if getattr(args, key, None) is not None:
             params[key] = getattr(args, key)
-    if getattr(args, "perfect_mismatch", None):
-        params["perfect_mismatch"] = True
     params.update(dict(getattr(args, "param", []) or []))
     data["params"] = params
     return ExperimentConfig.from_dict(data)
 
 
+# ------------------------------------------------------------------------------- commands
+TRAIN = {"agent": "da", "trials": 3000, "runs": 1}
+REPRODUCE = {"trials": 3000, "runs": 10}
+ABLATION = {"agent": "da", "trials": 3000, "runs": 10}
+SWEEP = {"trials": 3000, "runs": 5}
+VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
+
+
 def _cmd_train(args: argparse.Namespace) -> None:
     from physics_minefield.lab.results import run_experiment
 
-    config = build_config(args)
-    summary = run_experiment(config, args.out, args.workers, args.dask, args.force, not args.quiet)
+    config = build_config(args, TRAIN)
+    summary = run_experiment(config, args.out, _execution(args))
     late = summary["late"]
     print(
         f"{config.agent}: late success {late['success']['mean'] * 100:.1f}% "
@@ -144,20 +196,28 @@ def _cmd_train(args: argparse.Namespace) -> None:
     )
 
 
+def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, ...]:
+    if text is None:
+        return tuple(known)
+    labels = tuple(a.strip() for a in text.split(","))
+    for label in labels:
+        if label not in known:
+            raise ParameterError(f"{option} {label!r} is not allowed: expected some of {', '.join(known)}")
+    return labels
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.reproduce import AGENTS as LABELS
     from physics_minefield.lab.studies.reproduce import reproduce
 
-    labels = tuple(LABELS) if args.agents is None else tuple(a.strip() for a in args.agents.split(","))
-    config = build_config(args, {"runs": 10, "trials": 3000})
-    print(reproduce(args.out, config, labels, args.workers, args.dask, args.force, not args.quiet))
+    labels = _labels(args.agents, list(LABELS), "--agents")
+    print(reproduce(args.out, build_config(args, REPRODUCE, study=True), labels, execution=_execution(args)))
 
 
 def _cmd_ablation(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.ablation import ablation
 
-    config = build_config(args, {"runs": 10, "trials": 3000, "agent": "da"})
-    print(ablation(args.out, config, None, args.workers, args.dask, args.force, not args.quiet))
+    print(ablation(args.out, build_config(args, ABLATION, study=True), execution=_execution(args)))
 
 
 def _cmd_sweep(args: argparse.Namespace) -> None:
@@ -167,23 +227,15 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         levels = tuple(float(v) for v in args.levels.split(","))
     except ValueError:
         raise ParameterError(f"--levels {args.levels!r} is not allowed: expected numbers like 0,0.5,1") from None
-    agents = tuple(a.strip() for a in args.agents.split(","))
-    for a in agents:
-        if a not in AGENTS:
-            raise ParameterError(f"--agents {a!r} is not allowed: expected some of {', '.join(AGENTS)}")
-    config = build_config(args, {"runs": 5, "trials": 3000})
     rows = noise_sweep(
         args.out,
-        config,
-        agents,
-        args.noise_model,
-        levels,
-        args.protocol,
-        args.test_episodes,
-        args.workers,
-        args.dask,
-        args.force,
-        not args.quiet,
+        build_config(args, SWEEP, study=True),
+        agents=_labels(args.agents, AGENTS, "--agents"),
+        model=args.noise_model,
+        levels=levels,
+        protocol=args.protocol,
+        test_episodes=args.test_episodes,
+        execution=_execution(args),
     )
     print(f"{len(rows)} rows in {Path(args.out) / 'sweep.csv'}; plots sweep_success.png, sweep_nodes.png")
 
@@ -195,10 +247,8 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 
 
 def _cmd_video(args: argparse.Namespace) -> None:
-    from falcon_core import load_agent
-    from physics_minefield.lab.factories import make_env
-    from physics_minefield.lab.recording import VideoSettings, record_video
-    from physics_minefield.lab.trials import run_trials
+    from physics_minefield.lab.recording import VideoSettings, record_video, trained_or_loaded
+    from render.video import VideoWriter
 
     grid = None
     if args.tile:
@@ -208,26 +258,11 @@ def _cmd_video(args: argparse.Namespace) -> None:
             grid = ()
         if len(grid) != 2 or min(grid) < 1:
             raise ParameterError(f"--tile {args.tile!r} is not allowed: expected ROWS,COLS like 2,2")
-    if args.px < 64 or args.px % 2:
-        raise ParameterError(f"--px {args.px} is not allowed: expected an even number of pixels >= 64")
     settings = VideoSettings(fps=args.fps, size=args.px)
-    from render.video import VideoWriter
-
     VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
-    config = build_config(
-        argparse.Namespace(**{**vars(args), "agent": None}),
-        {"agent": args.agent if args.agent in AGENTS else "da", "trials": args.train_trials},
-    )
-    env = make_env(config)
-    if args.agent in AGENTS:
-        from tqdm import tqdm
-
-        with tqdm(
-            total=config.trials, desc=f"training {args.agent}", unit="trial", disable=args.quiet, file=sys.stderr
-        ) as bar:
-            _, agent = run_trials(config, 0, progress=bar.update)
-    else:
-        agent = load_agent(args.agent)
+    kind = args.agent if args.agent in AGENTS else "da"  # a saved agent: the configuration only sets the world
+    config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), {**VIDEO, "agent": kind})
+    agent, env = trained_or_loaded(args.agent, config, progress=not args.quiet)
     info = record_video(agent, env, args.out, args.episodes, config.seed, settings, grid, not args.quiet)
     print(f"wrote {info['path']}: {info['frames']} frames, outcomes {', '.join(info['outcomes'])}")
 
@@ -236,86 +271,99 @@ def _cmd_snapshot(args: argparse.Namespace) -> None:
     from physics_minefield.lab.factories import make_env
     from physics_minefield.lab.recording import snapshot
 
-    config = build_config(args)
+    config = build_config(args, TRAIN)
     print(f"wrote {snapshot(make_env(config), args.out, config.seed, args.px)}")
 
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser of the ``minefield`` command."""
-    top = argparse.ArgumentParser(prog="minefield", description=__doc__)
-    sub = top.add_subparsers(dest="command", required=True)
+    from falcon_core import __version__
 
-    p = sub.add_parser("train", help="train an agent for some runs; write trials, blocks, summary, agents")
-    _experiment_options(p)
+    top = OneLineParser(prog="minefield", description=DESCRIPTION)
+    top.add_argument("--version", action="version", version=f"minefield {__version__}")
+    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
+
+    def command(name: str, summary: str, func: Callable) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=summary, description=summary)
+        p.set_defaults(func=func)
+        return p
+
+    p = command("train", "train one agent for some runs; write trials, blocks, summary and agents", _cmd_train)
+    _experiment_options(p, TRAIN, agent=True)
+    _env_options(p)
+    _agent_options(p)
     _run_options(p)
-    p.set_defaults(func=_cmd_train)
 
-    p = sub.add_parser("reproduce", help="DA, AE and BP side by side: the paper's figures 3-5")
-    _experiment_options(p, agent=False)
+    p = command("reproduce", "DA (robust and paper), AE and BP side by side: the paper's figures 3-5", _cmd_reproduce)
+    _experiment_options(p, REPRODUCE, agent=False)
+    _env_options(p)
     _run_options(p)
-    p.add_argument("--agents", default=None, help="comma-separated labels (default: DA robust,DA paper,AE,BP)")
-    p.set_defaults(func=_cmd_reproduce)
+    p.add_argument("--agents", help="comma-separated labels (default: DA robust,DA paper,AE,BP)")
 
-    p = sub.add_parser("ablation", help="the DA switches one by one, with the same seeds")
-    _experiment_options(p, agent=False)
+    p = command("ablation", "the switches of direct code access one by one, on the same seeds", _cmd_ablation)
+    _experiment_options(p, ABLATION, agent=False)
+    _env_options(p)
     _run_options(p)
-    p.set_defaults(func=_cmd_ablation)
 
-    p = sub.add_parser("noise-sweep", help="success and nodes against a sensor-noise level")
-    _experiment_options(p, agent=False)
+    p = command("noise-sweep", "success and nodes against the level of one sensor-noise model", _cmd_sweep)
+    _experiment_options(p, SWEEP, agent=False)
+    _env_options(p, noise=False)
     _run_options(p)
-    p.add_argument("--agents", default="da,ae,bp")
-    p.add_argument("--noise-model", "--model", dest="noise_model", default="sonar_gauss")
-    p.add_argument("--levels", default="0,0.25,0.5,1,2")
-    p.add_argument("--protocol", default="train-noisy", choices=("train-noisy", "train-clean-test-noisy"))
-    p.add_argument("--test-episodes", type=int, default=500)
-    p.set_defaults(func=_cmd_sweep)
+    p.add_argument("--agents", help="comma-separated agents (default da,ae,bp)")
+    p.add_argument("--noise-model", default="sonar_gauss", help="the noise model swept (default sonar_gauss)")
+    p.add_argument("--levels", default="0,0.25,0.5,1,2", help="its levels (default 0,0.25,0.5,1,2)")
+    p.add_argument(
+        "--protocol",
+        default="train-noisy",
+        choices=("train-noisy", "train-clean-test-noisy"),
+        help="learn under the noise, or learn clean and test noisy (default train-noisy)",
+    )
+    p.add_argument("--test-episodes", type=_positive, default=500, help="greedy test episodes (default 500)")
 
-    p = sub.add_parser("demo", help="train DA on the default field; print the curve; write plot and video")
-    p.add_argument("--out", default="minefield-demo")
-    p.add_argument("--trials", type=int, default=1500)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--episodes", type=int, default=4)
-    p.add_argument("--no-video", action="store_true")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_cmd_demo)
+    p = command("demo", "the main job: train DA on the paper's field, print its curve, write plot and video", _cmd_demo)
+    p.add_argument("--out", default="minefield-demo", help="output folder (default minefield-demo)")
+    p.add_argument("--trials", type=_positive, default=1500, help="training trials (default 1500)")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the run (default 0)")
+    p.add_argument("--episodes", type=_positive, default=4, help="greedy episodes in the video (default 4)")
+    p.add_argument("--no-video", action="store_true", help="skip the video")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
 
-    p = sub.add_parser("video", help="record greedy episodes of a trained or saved agent")
-    _experiment_options(p, agent=False)
-    p.add_argument("--agent", default="da", help="da, ae, bp, or PATH.npz of a saved agent")
-    p.add_argument("--train-trials", type=int, default=1500)
-    p.add_argument("--episodes", type=int, default=5)
-    p.add_argument("--out", required=True, help="FILE.mp4 (H.264), .webm or .avi")
-    p.add_argument("--fps", type=int, default=30)
-    p.add_argument("--px", type=int, default=512, help="pixels a side of one episode's frame")
-    p.add_argument("--tile", default=None, metavar="ROWS,COLS")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_cmd_video)
+    p = command("video", "record greedy episodes of a freshly trained or a saved agent", _cmd_video)
+    p.add_argument("--agent", default="da", help="da, ae, bp (trained first), or PATH.npz of a saved agent")
+    p.add_argument("--trials", type=_positive, help="training trials of a fresh agent (default 1500)")
+    p.add_argument("--seed", type=_seed, help="seed of training and of the recorded fields (default 0)")
+    p.add_argument("--episodes", type=_positive, default=5, help="episodes recorded (default 5)")
+    p.add_argument("--out", required=True, help="FILE.mp4 (H.264), .webm (VP8) or .avi (MJPG)")
+    p.add_argument("--fps", type=int, default=30, help="frames per second (default 30)")
+    p.add_argument("--px", type=int, default=512, help="pixels a side of one episode's frame, 64-4096 (default 512)")
+    p.add_argument("--tile", metavar="ROWS,COLS", help="several episodes side by side")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _env_options(p)
+    _agent_options(p)
 
-    p = sub.add_parser("snapshot", help="draw a field to a PNG")
-    _experiment_options(p)
-    p.add_argument("--out", required=True, help="FILE.png")
-    p.add_argument("--px", type=int, default=768, help="pixels a side")
-    p.set_defaults(func=_cmd_snapshot)
+    p = command("snapshot", "draw a freshly drawn field to a PNG", _cmd_snapshot)
+    p.add_argument("--out", required=True, help="FILE.png (its folder must exist)")
+    p.add_argument("--px", type=int, default=768, help="pixels a side, 64-4096 (default 768)")
+    p.add_argument("--seed", type=_seed, help="seed of the field (default 0)")
+    _env_options(p, fields=False)
     return top
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command; bad input prints one line and exits with code 2."""
+    """Run the command: bad input prints one line and exits 2; Ctrl-C exits 130 and SIGTERM 143."""
     args = parser().parse_args(argv)
-    for name in ("trials", "runs", "workers", "episodes", "train_trials", "test_episodes"):
-        value = getattr(args, name, None)
-        if value is not None and value < 1:
-            print(
-                f"minefield: error: --{name.replace('_', '-')} {value} is not allowed: expected an integer >= 1",
-                file=sys.stderr,
-            )
-            return 2
     try:
         args.func(args)
-    except (ParameterError, AgentFileError, ValueError, OSError) as error:
+    except USER_ERRORS as error:
         print(f"minefield: error: {error}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, StopRequested) as stop:
+        where = f" in {args.out}" if getattr(args, "out", None) else ""
+        print(
+            f"minefield: stopped; the runs that had finished are kept{where}; run the same command again to resume",
+            file=sys.stderr,
+        )
+        return 143 if isinstance(stop, StopRequested) else 130
     return 0
 
 

@@ -14,37 +14,85 @@ from typing import Any
 
 from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
-from falcon_core.presets import DEFAULT_PRESET, PRESETS
-from physics_minefield.layout import check_field
-from physics_minefield.noise import parse_noise
+from falcon_core.presets import default_preset, preset_values
 
 AGENTS = ("da", "ae", "bp")
+MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
+#: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
+TASK_VALUES = {"paper": {"complement_state": MINEFIELD_SONAR}, "reference": {"complement_state": MINEFIELD_SONAR}}
 ENVS = ("discrete", "continuous")
+
+
+#: environment arguments that only one of the two environments takes
+ONLY = {
+    "discrete": ("sonar_mode",),
+    "continuous": (
+        "controller",
+        "bearing",
+        "speed",
+        "min_speed",
+        "speed_control",
+        "decision_seconds",
+        "substeps",
+        "sonar_range",
+        "target_radius",
+    ),
+}
 
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """The task: field, episode length, reward and sensing."""
+    """The task: which environment and its arguments (None: the environment's own default).
+
+    Each field is checked by the environment itself, so its ranges and choices live in one
+    place; a field of the other environment is refused.
+    """
 
     kind: str = "discrete"  # "discrete" (Minefield-v0) or "continuous" (MinefieldContinuous-v0)
     size: int = 16  # cells a side, in [4, 256]
     n_mines: int = 10  # mines, in [0, size^2 - 2]
     max_steps: int = 30  # decisions before a time-out, >= 1
     reward_scheme: str = "delayed"  # "delayed" or "immediate"
-    sonar_mode: str = "grid"  # "grid" (ceil) or "continuous" (unrounded)
     noise: str = ""  # sensor noise spec, e.g. "sonar_gauss=0.5,bearing_flip=0.1"; "" for none
-    controller: str = "steering"  # continuous world only: "steering" (Box action) or "moves" (the five moves)
-    bearing: str = "octant"  # continuous world only: "octant", "fine" (16 sectors) or "continuous"
+    sonar_mode: str | None = None  # discrete only: "grid" (readings in whole moves) or "continuous"
+    controller: str | None = None  # continuous only: "steering" (a Box action) or "moves" (the five moves)
+    bearing: str | None = None  # continuous only: "octant", "fine" (16 sectors) or "continuous" (sin, cos)
+    speed: float | None = None  # continuous only: cells per second, in (0, 10]
+    min_speed: float | None = None  # continuous only: slowest speed under speed control, cells/s
+    speed_control: bool | None = None  # continuous only: a second action dimension sets the speed
+    decision_seconds: float | None = None  # continuous only: seconds of motion per decision, in (0, 10]
+    substeps: int | None = None  # continuous only: physics steps per decision, in [1, 1000]
+    sonar_range: float | None = None  # continuous only: farthest sonar reading, in cells, >= 1
+    target_radius: float | None = None  # continuous only: distance that counts as reaching the target, cells
 
     def __post_init__(self) -> None:
         check_choice("env", self.kind, ENVS)
-        check_field(self.size, self.n_mines)
-        check_int("max_steps", self.max_steps, 1)
-        check_choice("reward_scheme", self.reward_scheme, ("delayed", "immediate"))
-        check_choice("sonar_mode", self.sonar_mode, ("grid", "continuous"))
-        parse_noise(self.noise)
-        check_choice("controller", self.controller, ("steering", "moves"))
-        check_choice("bearing", self.bearing, ("octant", "fine", "continuous"))
+        other = "continuous" if self.kind == "discrete" else "discrete"
+        for name in ONLY[other]:
+            if getattr(self, name) is not None:
+                raise ParameterError(
+                    f"{name}={getattr(self, name)!r} is not allowed with env={self.kind!r}: it is an argument of "
+                    f"the {other} environment only"
+                )
+        environment_class(self.kind)(**self.arguments()).close()  # the environment checks its own arguments
+
+    def arguments(self) -> dict:
+        """The keyword arguments of the environment's constructor."""
+        names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", *ONLY[self.kind])
+        return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
+
+    @property
+    def steering(self) -> bool:
+        """True for the continuous world with a continuous steering action."""
+        return self.kind == "continuous" and self.controller in (None, "steering")
+
+
+def environment_class(kind: str) -> type:
+    """The environment class of ``kind``."""
+    from physics_minefield.continuous import MinefieldContinuousEnv
+    from physics_minefield.env import MinefieldEnv
+
+    return {"discrete": MinefieldEnv, "continuous": MinefieldContinuousEnv}[kind]
 
 
 @dataclass(frozen=True)
@@ -66,6 +114,11 @@ class ExperimentConfig:
         check_int("seed", self.seed, 0)
         check_int("block", self.block, 1)
         object.__setattr__(self, "params", dict(self.params))
+        if self.agent == "bp" and self.env.steering:
+            raise ParameterError(
+                "agent='bp' is not allowed with continuous steering: the BP baseline chooses among discrete "
+                "moves; use controller='moves' or agent='da'"
+            )
         resolved_params(self.agent, self.params, self.env)
 
     def to_dict(self) -> dict:
@@ -110,7 +163,11 @@ class ExperimentConfig:
 
 
 def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> dict:
-    """Every parameter value the agent will run with (its preset expanded), refusing unknown ones."""
+    """Every parameter value the agent will run with (its preset expanded), refusing unknown ones.
+
+    For the ``paper`` and ``reference`` presets the lab adds what the paper's state layout
+    implies on this task: the five sonar readings complement-coded, the bearing not.
+    """
     values = dict(params)
     if agent == "bp":
         known = {f.name for f in dataclasses.fields(BPParameters)}
@@ -120,13 +177,14 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> di
                 f"unknown parameter {unknown[0]!r} for agent 'bp': expected one of {', '.join(sorted(known))}"
             )
         return dataclasses.asdict(BPParameters(**values))
+    selection = "direct" if agent == "da" else "enumerate"
+    continuous = env.steering
     preset = values.pop("preset", None)
-    if preset is None:
-        steering = env.kind == "continuous" and env.controller == "steering"
-        preset = "continuous" if steering else DEFAULT_PRESET["direct" if agent == "da" else "enumerate"]
-    if preset not in PRESETS:
-        raise ParameterError(f"preset={preset!r} is not allowed: expected one of {', '.join(map(repr, PRESETS))}")
-    return {"preset": preset, **FalconParameters.build(dict(PRESETS[preset]), values).to_dict()}
+    preset = default_preset(selection, continuous) if preset is None else preset
+    merged = {**preset_values(preset), **TASK_VALUES.get(preset, {}), **values}
+    resolved = FalconParameters.build({}, merged)
+    resolved.check_mode(selection, continuous)
+    return {"preset": preset, **resolved.to_dict()}
 
 
 def load_toml(path: str | Path) -> dict:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.recording import VideoSettings, record_video
@@ -28,9 +29,13 @@ def demo(
 
     Returns the learning-curve table that is also printed.
     """
+    config = ExperimentConfig(agent="da", trials=trials, seed=seed, block=max(1, trials // 10))  # checks first
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ParameterError(f"episodes={episodes!r} is not allowed: expected an integer >= 1")
     folder = check_writable(out)
-    config = ExperimentConfig(agent="da", trials=trials, seed=seed, block=max(1, trials // 10))
     atomic_write_json(folder / "config.json", {"config": config.to_dict(), "versions": versions()})
+    if not video:
+        (folder / "episodes.mp4").unlink(missing_ok=True)  # a video of an earlier demo would not match
     with tqdm(total=trials, desc="training DA", unit="trial", disable=not progress, file=sys.stderr) as bar:
         records, agent = run_trials(config, 0, progress=bar.update)
     atomic_write_csv(folder / "trials.csv", TRIAL_COLUMNS, records)

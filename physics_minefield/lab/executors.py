@@ -5,13 +5,18 @@ Every run draws its seeds from ``(config.seed, run)``, so its result is the same
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.trials import run_trials
 
@@ -38,22 +43,121 @@ def execute_run(config_dict: dict, run: int) -> RunResult:
     return RunResult(run, records, data, time.perf_counter() - start)
 
 
-def results(tasks: list[tuple[str, dict, int]], workers: int, dask: str | None) -> Iterator[tuple[str, RunResult]]:
-    """Run (label, config dict, run) tasks on the chosen executor, yielding results as they finish."""
-    if dask:
-        from distributed import Client
+class StopRequested(BaseException):
+    """SIGTERM arrived while runs were executing (the counterpart of KeyboardInterrupt for Ctrl-C)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"stopped by signal {signum}")
+        self.signum = signum
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How independent runs execute; passed by keyword to every study."""
+
+    workers: int = 1  # local worker processes, >= 1
+    dask: str | None = None  # address of a Dask scheduler (the "cluster" extra), or None for local
+    force: bool = False  # discard results of another configuration in the output folder
+    progress: bool = True  # progress bars and notes on standard error
+
+    def __post_init__(self) -> None:
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise ParameterError(f"workers={self.workers!r} is not allowed: expected an integer >= 1")
+
+
+def _watch_parent(parent: int) -> None:
+    """In a worker: ignore Ctrl-C (the parent stops the workers) and exit when the parent has died."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+class Executor:
+    """Runs (label, config dict, run) tasks where ``Execution`` says; a context manager.
+
+    A Dask scheduler is reached on entering, before anything is written. Interrupted
+    (Ctrl-C, SIGTERM), it cancels the queued runs at once, stops its workers, still yields
+    the runs that had finished, and then lets the interruption go on.
+    """
+
+    def __init__(self, execution: Execution) -> None:
+        self.execution = execution
+        self.client = None
+
+    def __enter__(self) -> Executor:
+        if self.execution.dask:
+            from distributed import Client
+
+            try:
+                self.client = Client(self.execution.dask, timeout="10s")
+            except (OSError, TimeoutError) as error:
+                raise ParameterError(
+                    f"dask={self.execution.dask!r}: cannot reach a Dask scheduler there ({error})"
+                ) from None
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.client is not None:
+            self.client.close()
+
+    def run(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
+        """Yield (label, result) as runs finish."""
+        previous = signal.getsignal(signal.SIGTERM)
+        main = threading.current_thread() is threading.main_thread()
+        if main:
+            signal.signal(signal.SIGTERM, _raise_stop)
+        try:
+            if self.client is not None:
+                yield from self._dask(tasks)
+            elif self.execution.workers > 1 and len(tasks) > 1:
+                yield from self._pool(tasks)
+            else:
+                for label, config, run in tasks:
+                    yield label, execute_run(config, run)
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
+
+    def _pool(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
+        pool = ProcessPoolExecutor(self.execution.workers, initializer=_watch_parent, initargs=(os.getpid(),))
+        futures = {pool.submit(execute_run, c, r): label for label, c, r in tasks}
+        given = set()
+        try:
+            for future in as_completed(futures):
+                given.add(future)
+                yield futures[future], future.result()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            for child in multiprocessing.active_children():
+                child.terminate()
+            for future, label in futures.items():
+                if future not in given and future.done() and not future.cancelled() and future.exception() is None:
+                    yield label, future.result()
+            raise
+        pool.shutdown()
+
+    def _dask(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
         from distributed import as_completed as dask_completed
 
-        with Client(dask) as client:
-            futures = {client.submit(execute_run, c, r, pure=False): label for label, c, r in tasks}
+        futures = {self.client.submit(execute_run, c, r, pure=False): label for label, c, r in tasks}
+        given = set()
+        try:
             for future in dask_completed(list(futures)):
+                given.add(future)
                 yield futures[future], future.result()
-        return
-    if workers > 1 and len(tasks) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(execute_run, c, r): label for label, c, r in tasks}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
-        return
-    for label, c, r in tasks:
-        yield label, execute_run(c, r)
+        except BaseException:
+            self.client.cancel([f for f in futures if not f.done()])
+            for future, label in futures.items():
+                if future not in given and future.status == "finished":
+                    yield label, future.result()
+            raise
+
+
+def _raise_stop(signum: int, frame: object) -> None:
+    raise StopRequested(signum)

@@ -2,41 +2,31 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon
-from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.config import ExperimentConfig, environment_class, resolved_params
 
 
-def make_env(config: ExperimentConfig):  # noqa: ANN201 - a gymnasium.Env
+def make_env(config: ExperimentConfig) -> gym.Env:
     """The environment a configuration describes."""
-    e = config.env
-    common = {
-        "size": e.size,
-        "n_mines": e.n_mines,
-        "max_steps": e.max_steps,
-        "reward_scheme": e.reward_scheme,
-        "noise": e.noise,
-    }
-    if e.kind == "continuous":
-        from physics_minefield.continuous import MinefieldContinuousEnv
-
-        return MinefieldContinuousEnv(controller=e.controller, bearing=e.bearing, **common)
-    from physics_minefield.env import MinefieldEnv
-
-    return MinefieldEnv(sonar_mode=e.sonar_mode, **common)
+    return environment_class(config.env.kind)(**config.env.arguments())
 
 
 def make_agent(config: ExperimentConfig, seed: int, env) -> TDFalcon | BPQLearner:  # noqa: ANN001
     """The agent a configuration describes, sized for ``env``."""
     state_dim = int(env.observation_space.shape[0])
-    params = dict(config.params)
+    params = resolved_params(config.agent, config.params, config.env)
     if config.agent == "bp":
         return BPQLearner(state_dim, int(env.action_space.n), seed=seed, **params)
     selection = "direct" if config.agent == "da" else "enumerate"
-    if hasattr(env.action_space, "n"):
-        return TDFalcon(state_dim, n_actions=int(env.action_space.n), selection=selection, seed=seed, **params)
-    return TDFalcon(state_dim, action_dim=int(env.action_space.shape[0]), selection=selection, seed=seed, **params)
+    preset = params.pop("preset")
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        actions = {"n_actions": int(env.action_space.n)}
+    else:
+        actions = {"action_dim": int(env.action_space.shape[0])}
+    return TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
 
 
 def to_env_action(env, action):  # noqa: ANN001, ANN201

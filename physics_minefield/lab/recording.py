@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from physics_minefield.lab.factories import to_agent_action, to_env_action
+from falcon_core import ParameterError, load_agent
+from falcon_core.agent import Agent
+from physics_minefield.lab.config import AGENTS, ExperimentConfig
+from physics_minefield.lab.factories import make_env, to_agent_action, to_env_action
+from physics_minefield.lab.trials import run_trials
 from render.draw import draw_scene, end_card
 from render.scene import Scene, interpolate
 from render.still import save_png
@@ -37,10 +44,37 @@ class VideoSettings:
         return max(1, round(self.fps * self.end_seconds))
 
 
-def play_episode(agent, env, seed: int | None, trial: int) -> tuple[list[Scene], dict]:  # noqa: ANN001
-    """Run one greedy episode and return the scene after reset and after every decision."""
+def trained_or_loaded(spec: str, config: ExperimentConfig, progress: bool = True) -> tuple[Agent, gym.Env]:
+    """A fresh agent trained for ``config.trials`` (``spec`` "da", "ae" or "bp") or one loaded from a file.
+
+    Returns it with the environment of ``config``; a saved agent must fit that environment.
+    """
+    env = make_env(config)
+    if spec in AGENTS:
+        with tqdm(total=config.trials, desc=f"training {spec}", unit="trial", disable=not progress) as bar:
+            _, agent = run_trials(config, 0, progress=bar.update)
+        return agent, env
+    if not Path(spec).is_file():
+        raise ParameterError(
+            f"agent={spec!r} is not allowed: expected da, ae, bp (trained first) or the path of a saved agent (.npz)"
+        )
+    agent = load_agent(spec)
+    width = int(env.observation_space.shape[0])
+    if agent.state_dim != width:
+        raise ParameterError(
+            f"agent={spec!r} reads {agent.state_dim} state values, but this environment gives {width}: "
+            "record it in the environment it was trained in"
+        )
+    return agent, env
+
+
+def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int) -> tuple[list[Scene], dict]:
+    """Run one greedy episode and return the scene after reset and after every decision.
+
+    ``env`` may be wrapped (as ``gymnasium.make`` returns it): scenes come from ``env.unwrapped``.
+    """
     obs, info = env.reset(seed=seed)
-    scenes = [env.scene(hud=f"episode {trial}  step 0")]
+    scenes = [env.unwrapped.scene(hud=f"episode {trial}  step 0")]
     while True:
         action = agent.act(obs, info.get("action_mask"), explore=False)
         obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
@@ -52,12 +86,12 @@ def play_episode(agent, env, seed: int | None, trial: int) -> tuple[list[Scene],
         node = "random" if decision.node is None else f"node {decision.node}"
         q = "" if decision.q is None else f" Q {decision.q:.2f}"
         hud = f"episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}"
-        scenes.append(env.scene(hud=hud))
+        scenes.append(env.unwrapped.scene(hud=hud))
         if terminated or truncated:
             return scenes, info
 
 
-def episode_frames(scenes: list[Scene], settings: VideoSettings):  # noqa: ANN201 - a generator of frames
+def episode_frames(scenes: list[Scene], settings: VideoSettings) -> Iterator[np.ndarray]:
     """Frames of one episode: ``frames_per_move`` per decision, then the end card."""
     steps = settings.frames_per_move
     for before, after in zip(scenes, scenes[1:]):
@@ -70,8 +104,8 @@ def episode_frames(scenes: list[Scene], settings: VideoSettings):  # noqa: ANN20
 
 
 def record_video(
-    agent,  # noqa: ANN001 - any agent with act(obs, mask, explore) and last_decision
-    env,  # noqa: ANN001 - an environment with scene()
+    agent: Agent,
+    env: gym.Env,
     out: str | os.PathLike,
     episodes: int = 5,
     seed: int = 0,
@@ -122,8 +156,9 @@ def record_video(
     return {"outcomes": outcomes, "moves": moves, "frames": writer.frames, "path": str(out)}
 
 
-def snapshot(env, out: str | os.PathLike, seed: int = 0, size: int = 768) -> str:  # noqa: ANN001
+def snapshot(env: gym.Env, out: str | os.PathLike, seed: int = 0, size: int = 768) -> str:
     """Draw a freshly drawn field (after reset with ``seed``) to a PNG file."""
     env.reset(seed=seed)
-    hud = f"{env.size}x{env.size} field, {len(env.layout.mines)} mines, seed {seed}"
-    return str(save_png(draw_scene(env.scene(hud=hud), size), out))
+    world = env.unwrapped
+    hud = f"{world.size}x{world.size} field, {len(world.layout.mines)} mines, seed {seed}"
+    return str(save_png(draw_scene(world.scene(hud=hud), size), out))

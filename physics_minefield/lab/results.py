@@ -7,15 +7,17 @@ skips the runs already there, and refuses a folder that holds another configurat
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 from tqdm import tqdm
 
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.executors import results
+from physics_minefield.lab.executors import Execution, Executor
 from physics_minefield.lab.stats import across_runs, blocks, interval, summarize
 from physics_minefield.lab.storage import (
     atomic_write_bytes,
@@ -64,13 +66,13 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
             previous = ExperimentConfig.from_dict(stored).to_dict()
             if "resolved_params" in stored:
                 previous["resolved_params"] = stored["resolved_params"]
-        except (json.JSONDecodeError, KeyError, TypeError, ParameterError):
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
             previous = None
         if previous is None or _comparable(previous) != _comparable(config.to_dict()):
             if not force:
                 raise ConfigMismatchError(
-                    f"--out {out} holds results of a different configuration; choose another --out, "
-                    "or pass --force to discard them"
+                    f"out={str(out)!r} holds results of a different configuration: choose another folder, "
+                    "or force=True (--force) to discard them"
                 )
             shutil.rmtree(folder / "runs", ignore_errors=True)
             for name in ("trials.csv", "blocks.csv", "summary.json"):
@@ -88,50 +90,80 @@ def finished_runs(folder: Path, runs: int) -> list[int]:
     ]
 
 
-def run_many(
-    experiments: dict[str, tuple[ExperimentConfig, Path]],
-    workers: int = 1,
-    dask: str | None = None,
-    force: bool = False,
-    progress: bool = True,
-) -> dict[str, dict]:
+def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: Execution = Execution()) -> dict:
     """Run several labelled experiments side by side on one executor; returns each one's summary.
 
-    Each experiment writes into its own folder; finished runs are skipped (and said so).
+    Each experiment writes into its own folder (locked against a second writer while this
+    runs); finished runs are skipped (and said so). Interrupted, every run that had finished
+    is on disk, and running the same call again resumes.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"workers={workers!r} is not allowed: expected an integer >= 1")
-    tasks = []
-    for label, (config, out) in experiments.items():
-        folder = prepare_out(config, out, force)
-        done = finished_runs(folder, config.runs)
-        if done and progress:
-            print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
-        tasks += [(label, config.to_dict(), r) for r in range(config.runs) if r not in done]
-    with tqdm(total=len(tasks), desc="runs", unit="run", disable=not progress or not tasks, file=sys.stderr) as bar:
-        for label, result in results(tasks, workers, dask):
-            folder = Path(experiments[label][1])
-            atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
-            atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
-            bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
-            bar.update(1)
-    return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
+    with Executor(execution) as executor, ExitStack() as locks:
+        tasks = []
+        for label, (config, out) in experiments.items():
+            locks.enter_context(FolderLock(check_writable(out)))
+            folder = prepare_out(config, out, execution.force)
+            done = finished_runs(folder, config.runs)
+            if done and execution.progress:
+                print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
+            tasks += [(label, config.to_dict(), r) for r in range(config.runs) if r not in done]
+        hide = not execution.progress or not tasks
+        with tqdm(total=len(tasks), desc="runs", unit="run", disable=hide, file=sys.stderr) as bar:
+            for label, result in executor.run(tasks):
+                folder = Path(experiments[label][1])
+                atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
+                atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
+                bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
+                bar.update(1)
+        return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
 
 
-def run_experiment(
-    config: ExperimentConfig,
-    out: str | Path,
-    workers: int = 1,
-    dask: str | None = None,
-    force: bool = False,
-    progress: bool = True,
-) -> dict:
+def run_experiment(config: ExperimentConfig, out: str | Path, execution: Execution = Execution()) -> dict:
     """Run every run of ``config`` into ``out`` (skipping finished ones) and write the summaries.
 
     Writes ``config.json``, per-run files as they finish, then ``trials.csv``, ``blocks.csv``
     and ``summary.json``; returns the summary.
     """
-    return run_many({str(out): (config, Path(out))}, workers, dask, force, progress)[str(out)]
+    return run_many({str(out): (config, Path(out))}, execution)[str(out)]
+
+
+class FolderLock:
+    """A lock file in an output folder, holding the writer's process id; a stale lock is taken over."""
+
+    NAME = ".minefield.lock"
+
+    def __init__(self, folder: Path) -> None:
+        self.path = Path(folder) / self.NAME
+
+    def __enter__(self) -> FolderLock:
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = _lock_holder(self.path)
+                if holder is not None and holder != os.getpid():
+                    raise ParameterError(
+                        f"out={str(self.path.parent)!r} is being written by another minefield command "
+                        f"(process {holder}): wait for it to finish, or choose another folder"
+                    ) from None
+                self.path.unlink(missing_ok=True)  # a stale lock of a process that is gone
+                continue
+            with os.fdopen(fd, "w") as handle:
+                handle.write(f"{os.getpid()}\n")
+            return self
+        raise ParameterError(f"out={str(self.path.parent)!r}: could not take the lock file {self.NAME}")
+
+    def __exit__(self, *exc: object) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _lock_holder(path: Path) -> int | None:
+    """The live process that holds a lock file, or None when the lock is stale."""
+    try:
+        pid = int(path.read_text().split()[0])
+        os.kill(pid, 0)
+    except (OSError, ValueError, IndexError):
+        return None
+    return pid
 
 
 def load_trials(folder: Path, runs: int) -> list[list[dict]]:

@@ -76,5 +76,5 @@ def check_writable(folder: str | os.PathLike) -> Path:
         probe = tempfile.NamedTemporaryFile(dir=path, prefix=".write-check.", delete=True)
         probe.close()
     except OSError as error:
-        raise OSError(f"--out {folder}: cannot write there ({error.strerror or error})") from None
+        raise OSError(f"out={str(folder)!r}: cannot write there ({error.strerror or error})") from None
     return path

@@ -54,8 +54,8 @@ LOCKSTEP = {
 }
 SWITCHES = {
     "verify-exclude-floor": dict(preset="robust", verify_tracking=False, selection_q_floor=0.2),
-    "centre-readout-reward-vigilance": dict(preset="robust", q_readout="centre", selection_reward_vigilance=True),
-    "perfect-mismatch-unbounded": dict(preset="paper", perfect_mismatch=True, bounded=False, terminal_value="zero"),
+    "unbounded-no-lookup-vigilance": dict(preset="robust", bounded=False, lookup_vigilance=False),
+    "perfect-mismatch-absorbing": dict(preset="paper", perfect_mismatch=True, bounded=False, terminal="absorbing"),
     "slow-learning-ae": dict(preset="reference", selection="enumerate", beta=(0.5, 1.0, 0.5), lookup_vigilance=True),
     "sarsa-free": dict(preset="paper", td_rule="sarsa"),
 }

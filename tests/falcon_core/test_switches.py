@@ -75,7 +75,7 @@ def test_q_window_makes_a_new_node_for_a_clearly_worse_target():
             complement_state="all",
             rho=(0.25, 0.2, 0.5),
             q_window=window,
-            terminal_value="zero",
+            terminal="absorbing",
         )
         agent.learn(state, 0, 1.0, state, True)  # from Q 0.5 to 0.625: one node
         assert agent.n_nodes == 1

@@ -142,7 +142,7 @@ def test_truncated_foreign_and_newer_files_are_refused(tmp_path):
     agent.save(good)
     truncated = tmp_path / "t.npz"
     truncated.write_bytes(good.read_bytes()[:200])
-    with pytest.raises(AgentFileError, match="truncated or foreign"):
+    with pytest.raises(AgentFileError, match="truncated, damaged or foreign"):
         TDFalcon.load(truncated)
     foreign = tmp_path / "f.npz"
     np.savez(foreign, x=np.zeros(3))
@@ -237,14 +237,14 @@ def test_terminal_convention_lifts_q_on_success():
     """With max Q(s') = reward at the end, a success from Q 0.5 targets 0.85, not 0.625."""
     agent = TDFalcon(2, n_actions=2, preset="paper", complement_state="all")
     assert agent.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == pytest.approx(0.85)
-    zero = TDFalcon(2, n_actions=2, preset="paper", terminal_value="zero", complement_state="all")
+    zero = TDFalcon(2, n_actions=2, preset="paper", terminal="absorbing", complement_state="all")
     assert zero.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == pytest.approx(0.625)
-    direct = TDFalcon(2, n_actions=2, preset="paper", terminal_rule="direct", complement_state="all")
+    direct = TDFalcon(2, n_actions=2, preset="paper", terminal="direct", complement_state="all")
     assert direct.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == 1.0
 
 
 def test_unbounded_rule():
-    agent = TDFalcon(2, n_actions=2, preset="paper", bounded=False, terminal_value="zero", complement_state="all")
+    agent = TDFalcon(2, n_actions=2, preset="paper", bounded=False, terminal="absorbing", complement_state="all")
     assert agent.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == pytest.approx(0.75)
 
 
@@ -255,18 +255,19 @@ def test_paper_preset_is_exactly_spec_section_2():
     assert p.gamma == pytest.approx((1 / 3, 1 / 3, 1 / 3)) and p.rho == (0.25, 0.2, 0.5)
     assert (p.learning_rate, p.discount, p.initial_q) == (0.5, 0.9, 0.5)
     assert (p.epsilon_start, p.epsilon_decay, p.epsilon_floor) == (0.5, 0.0005, 0.005)
-    assert p.complement_state == (0, 1, 2, 3, 4)
-    assert p.verify_margin is None and p.containment is None and p.q_window is None
-    assert not p.selection_reward_vigilance and not p.perfect_mismatch
-    assert p.td_rule == "q" and p.bounded and p.terminal_value == "reward" and p.terminal_rule == "bootstrap"
-    assert p.q_readout == "lower" and p.learn_reward_choice and p.lookup_vigilance
-    assert TDFalcon(13, n_actions=5, preset="paper").art.channels[0].field_dim == 18
+    assert p.complement_state == "none"  # the caller names the entries: on the minefield, the five sonar readings
+    assert p.verify_margin is None and p.containment is None and p.q_window is None and p.selection_q_floor is None
+    assert not p.perfect_mismatch
+    assert p.td_rule == "q" and p.bounded and p.terminal == "bootstrap"
+    assert p.learn_reward_choice and p.lookup_vigilance
+    assert TDFalcon(13, n_actions=5, preset="paper", complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
 
 
 def test_default_presets():
     assert TDFalcon(13, n_actions=5).preset == "robust"
     assert TDFalcon(13, n_actions=5, selection="enumerate").preset == "reference"
     assert FalconParameters.build(dict(PRESETS["robust"]), {}).verify_margin == 0.25
+    assert TDFalcon(13, n_actions=5).params == FalconParameters()  # the defaults are what TDFalcon() runs
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))

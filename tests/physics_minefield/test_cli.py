@@ -61,7 +61,7 @@ def test_toml_config_and_overrides(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["train", "--agent", "ae", "--trials", "0"], "--trials 0 is not allowed"),
+        (["train", "--agent", "ae", "--trials", "0"], "--trials: 0 is not allowed"),
         (["train", "--param", "rhoo=0.3"], "unknown parameter 'rhoo'"),
         (["train", "--size", "2"], "size=2"),
     ],
@@ -69,9 +69,13 @@ def test_toml_config_and_overrides(tmp_path):
 )
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, args, message):
     out = tmp_path / "run"
-    assert main([*args, "--out", str(out), "--quiet"]) == 2
+    try:
+        code = main([*args, "--out", str(out), "--quiet"])
+    except SystemExit as exit_info:  # refused by the argument parser
+        code = exit_info.code
+    assert code == 2
     err = capsys.readouterr().err.strip()
-    assert message in err and err.startswith("minefield: error:") and len(err.splitlines()) == 1
+    assert message in err and err.startswith("minefield") and "error:" in err and len(err.splitlines()) == 1
     assert not (out / "summary.json").exists()
 
 

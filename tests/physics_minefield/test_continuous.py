@@ -10,8 +10,8 @@ from gymnasium.utils.env_checker import check_env
 
 import physics_minefield  # noqa: F401 - registers the environments
 from falcon_core import TDFalcon
-from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldContinuousEnv
+from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.factories import to_env_action
 from physics_minefield.lab.stats import summarize

@@ -10,8 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import physics_minefield  # noqa: F401 - registers Minefield-v0
-from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldEnv, Move
+from physics_minefield.errors import MinefieldError
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import destination, valid_moves
 

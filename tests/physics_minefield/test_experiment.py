@@ -7,6 +7,7 @@ import pytest
 from falcon_core import ParameterError
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import BLOCK_COLUMNS, ConfigMismatchError, run_experiment
 from physics_minefield.lab.stats import blocks, interval, normalized_steps, summarize
 from physics_minefield.lab.storage import read_csv
@@ -62,13 +63,13 @@ SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=En
 def test_continuous_world_runs_and_summarises(tmp_path):
     """Straight-line shortest distances are fractional; the summaries must take them as read from CSV."""
     config = ExperimentConfig(agent="da", trials=20, runs=1, env=EnvConfig(kind="continuous", size=8, n_mines=3))
-    summary = run_experiment(config, tmp_path, progress=False)
+    summary = run_experiment(config, tmp_path, Execution(progress=False))
     trials = read_csv(tmp_path / "trials.csv")
     assert any("." in t["shortest_distance"] for t in trials) and summary["blocks"]
 
 
 def test_files_have_the_documented_columns(tmp_path):
-    summary = run_experiment(SMALL, tmp_path, progress=False)
+    summary = run_experiment(SMALL, tmp_path, Execution(progress=False))
     trials = read_csv(tmp_path / "trials.csv")
     assert tuple(trials[0]) == TRIAL_COLUMNS and len(trials) == 60
     assert tuple(read_csv(tmp_path / "blocks.csv")[0]) == BLOCK_COLUMNS
@@ -80,10 +81,10 @@ def test_files_have_the_documented_columns(tmp_path):
 
 
 def test_resume_skips_finished_runs(tmp_path, capsys):
-    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     first = (tmp_path / "runs" / "run0.csv").read_bytes()
     stamp = (tmp_path / "runs" / "run0.csv").stat().st_mtime_ns
-    run_experiment(SMALL, tmp_path, progress=True)
+    run_experiment(SMALL, tmp_path, Execution(progress=True))
     assert "runs [0] finished before, skipped" in capsys.readouterr().err
     assert (tmp_path / "runs" / "run0.csv").stat().st_mtime_ns == stamp
     assert (tmp_path / "runs" / "run0.csv").read_bytes() == first
@@ -91,44 +92,44 @@ def test_resume_skips_finished_runs(tmp_path, capsys):
 
 
 def test_another_configuration_is_refused_unless_forced(tmp_path):
-    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     with pytest.raises(ConfigMismatchError, match="different configuration"):
-        run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, progress=False)
-    run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, force=True, progress=False)
+        run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, Execution(progress=False))
+    run_experiment(SMALL.replace(runs=1, trials=20), tmp_path, Execution(force=True, progress=False))
     assert len(read_csv(tmp_path / "trials.csv")) == 20
 
 
 def test_config_records_the_resolved_preset_and_resume_sees_a_changed_one(tmp_path):
-    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved = json.loads((tmp_path / "config.json").read_text())
     resolved = saved["config"]["resolved_params"]
     assert resolved["preset"] == "robust" and resolved["verify_margin"] == 0.25 and "rho" in resolved
     resolved["verify_margin"] = 0.5  # as if the preset had other values when these runs were made
     (tmp_path / "config.json").write_text(json.dumps(saved))
     with pytest.raises(ConfigMismatchError):
-        run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+        run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
 
 
 def test_results_from_before_a_new_default_field_still_resume(tmp_path):
-    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved = json.loads((tmp_path / "config.json").read_text())
     del saved["config"]["env"]["bearing"]  # as written before the field existed
     (tmp_path / "config.json").write_text(json.dumps(saved))
-    run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+    run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved["config"]["env"]["size"] = 9
     (tmp_path / "config.json").write_text(json.dumps(saved))
     with pytest.raises(ConfigMismatchError):
-        run_experiment(SMALL.replace(runs=1), tmp_path, progress=False)
+        run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
 
 
 def test_process_pool_and_dask_equal_serial(tmp_path):
-    serial = run_experiment(SMALL, tmp_path / "serial", progress=False)
-    pool = run_experiment(SMALL, tmp_path / "pool", workers=2, progress=False)
+    serial = run_experiment(SMALL, tmp_path / "serial", Execution(progress=False))
+    pool = run_experiment(SMALL, tmp_path / "pool", Execution(workers=2, progress=False))
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
-        dask = run_experiment(SMALL, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
+        dask = run_experiment(SMALL, tmp_path / "dask", Execution(dask=cluster.scheduler_address, progress=False))
 
     def outcomes(folder):
         return [(t["run"], t["trial"], t["outcome"], t["steps"], t["nodes"]) for t in read_csv(folder / "trials.csv")]

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from physics_minefield.errors import MinefieldError
 from physics_minefield import MinefieldEnv
+from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.studies.noise_sweep import SWEEP_COLUMNS, noise_sweep
 from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
@@ -93,9 +94,8 @@ def test_bad_noise_specs(spec, message):
 @pytest.mark.parametrize("protocol", ["train-noisy", "train-clean-test-noisy"])
 def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protocol, capsys):
     base = ExperimentConfig(trials=15, runs=2, seed=0)
-    rows = noise_sweep(
-        tmp_path, base, ("da", "bp"), "sonar_gauss", (0.0, 1.0), protocol, test_episodes=5, progress=False
-    )
+    spec = dict(agents=("da", "bp"), model="sonar_gauss", levels=(0.0, 1.0), protocol=protocol, test_episodes=5)
+    rows = noise_sweep(tmp_path, base, **spec, execution=Execution(progress=False))
     table = read_csv(tmp_path / "sweep.csv")
     assert tuple(table[0]) == SWEEP_COLUMNS and len(table) == len(rows) == 2 * 2 * 2
     assert {(r["agent"], float(r["level"]), int(r["run"])) for r in table} == {
@@ -103,6 +103,6 @@ def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protoc
     }
     assert (tmp_path / "sweep_success.png").exists() and (tmp_path / "sweep_nodes.png").exists()
     before = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.csv") if "runs" in p.parts or "test" in p.parts}
-    noise_sweep(tmp_path, base, ("da", "bp"), "sonar_gauss", (0.0, 1.0), protocol, test_episodes=5, progress=True)
+    noise_sweep(tmp_path, base, **spec, execution=Execution(progress=True))
     assert "finished before, skipped" in capsys.readouterr().err
     assert all(p.stat().st_mtime_ns == t for p, t in before.items())

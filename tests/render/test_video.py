@@ -11,6 +11,7 @@ from falcon_core import TDFalcon
 from physics_minefield import MinefieldEnv
 from physics_minefield.lab.recording import VideoSettings, play_episode, record_video
 from render.draw import VEHICLE, Geometry, draw_scene
+from render.errors import RenderError
 from render.still import save_png
 from render.video import VideoWriter
 
@@ -71,19 +72,19 @@ def test_opencv_formats(tmp_path, suffix):
 
 
 def test_wrong_extension_odd_size_and_unwritable_path_fail_cleanly(tmp_path):
-    with pytest.raises(ValueError, match="extension"):
+    with pytest.raises(RenderError, match="extension"):
         VideoWriter(tmp_path / "v.gif")
-    with pytest.raises(ValueError, match="does not exist"):
+    with pytest.raises(RenderError, match="does not exist"):
         VideoWriter(tmp_path / "missing" / "v.mp4")
     out = tmp_path / "v.mp4"
-    with pytest.raises(ValueError, match="even"):
+    with pytest.raises(RenderError, match="even"):
         with VideoWriter(out) as writer:
             writer.write(np.zeros((65, 64, 3), dtype=np.uint8))
-    with pytest.raises(ValueError, match="expected 64x64"):
+    with pytest.raises(RenderError, match="expected 64x64"):
         with VideoWriter(out) as writer:
             writer.write(np.zeros((64, 64, 3), dtype=np.uint8))
             writer.write(np.zeros((32, 32, 3), dtype=np.uint8))
-    with pytest.raises(ValueError, match="uint8"):
+    with pytest.raises(RenderError, match="uint8"):
         with VideoWriter(out) as writer:
             writer.write(np.zeros((64, 64, 4), dtype=np.uint8))
     assert list(tmp_path.iterdir()) == []
@@ -102,7 +103,7 @@ def test_png_still(tmp_path):
     env.reset(seed=0)
     path = save_png(draw_scene(env.scene(), 128), tmp_path / "field.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with pytest.raises(ValueError, match=".png"):
+    with pytest.raises(RenderError, match=".png"):
         save_png(draw_scene(env.scene(), 128), tmp_path / "field.jpg")
 
 
@@ -110,5 +111,5 @@ def test_png_still(tmp_path):
 def test_draw_refuses_bad_sizes(size):
     env = MinefieldEnv()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="size"):
+    with pytest.raises(RenderError, match="size"):
         draw_scene(env.scene(), size)

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from physics_minefield.lab.studies.reproduce import folder_name
@@ -19,7 +20,7 @@ VARIANTS = {
     "+verify d=0": {"preset": "paper", "verify_margin": 0.0},
     "+containment 0.95": {"preset": "paper", "containment": 0.95},
     "+window": {"preset": "paper", "q_window": (-0.10, 0.20)},
-    "+direct terminal Q": {"preset": "paper", "terminal_rule": "direct"},
+    "+direct terminal Q": {"preset": "paper", "terminal": "direct"},
     "+complement +verify d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
     "+complement +verify +containment, rho3 0.75": {
         "preset": "paper",
@@ -28,18 +29,18 @@ VARIANTS = {
         "containment": 0.95,
         "rho": (0.25, 0.2, 0.75),
     },
-    "SPEC 5 best (robust, bootstrapped terminal)": {"preset": "robust", "terminal_rule": "bootstrap"},
+    "SPEC 5 best (robust, bootstrapped terminal)": {"preset": "robust", "terminal": "bootstrap"},
     "SPEC 5 best, look-ups without vigilance": {
         "preset": "robust",
-        "terminal_rule": "bootstrap",
+        "terminal": "bootstrap",
         "lookup_vigilance": False,
     },
     "SPEC 5 best, verification without match tracking": {
         "preset": "robust",
-        "terminal_rule": "bootstrap",
+        "terminal": "bootstrap",
         "verify_tracking": False,
     },
-    "SPEC 5 best + Q floor 0.2": {"preset": "robust", "terminal_rule": "bootstrap", "selection_q_floor": 0.2},
+    "SPEC 5 best + Q floor 0.2": {"preset": "robust", "terminal": "bootstrap", "selection_q_floor": 0.2},
     "robust (SPEC 5 best + direct terminal Q)": {"preset": "robust"},
 }
 
@@ -48,10 +49,8 @@ def ablation(
     out: str | Path,
     base: ExperimentConfig,
     variants: dict[str, dict] | None = None,
-    workers: int = 1,
-    dask: str | None = None,
-    force: bool = False,
-    progress: bool = True,
+    *,
+    execution: Execution = Execution(),
 ) -> str:
     """Run every variant with the same seeds into ``out``; write ``ablation.md`` and the curves plot."""
     variants = VARIANTS if variants is None else variants
@@ -60,7 +59,7 @@ def ablation(
         label: (base.replace(agent="da", params=params), root / folder_name(label))
         for label, params in variants.items()
     }
-    summaries = run_many(experiments, workers, dask, force, progress)
+    summaries = run_many(experiments, execution)
     plot_curves(
         {k: s["blocks"] for k, s in summaries.items()},
         "success",
@@ -71,7 +70,7 @@ def ablation(
     )
     text = ablation_markdown(summaries, variants, base)
     atomic_write_text(root / "ablation.md", text)
-    if progress:
+    if execution.progress:
         print(f"wrote {root / 'ablation.md'}", file=sys.stderr)
     return text
 

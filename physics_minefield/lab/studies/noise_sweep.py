@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from falcon_core import ParameterError, load_agent
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
+from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.factories import make_env, to_env_action
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.stats import interval
@@ -50,25 +51,28 @@ def evaluate(agent, config: ExperimentConfig, episodes: int, seed: int) -> dict:
 def noise_sweep(
     out: str | Path,
     base: ExperimentConfig,
+    *,
     agents: tuple[str, ...] = ("da", "ae", "bp"),
     model: str = "sonar_gauss",
     levels: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0),
     protocol: str = "train-noisy",
     test_episodes: int = 500,
-    workers: int = 1,
-    dask: str | None = None,
-    force: bool = False,
-    progress: bool = True,
+    execution: Execution = Execution(),
 ) -> list[dict]:
     """Run the sweep into ``out``; write ``sweep.csv`` and two plots; return the rows."""
     if model not in MODELS:
-        raise ParameterError(f"--noise {model!r} is not known: expected one of {', '.join(MODELS)}")
+        raise ParameterError(f"model={model!r} is not allowed: expected one of {', '.join(MODELS)}")
     if protocol not in PROTOCOLS:
-        raise ParameterError(f"--protocol {protocol!r} is not allowed: expected one of {', '.join(PROTOCOLS)}")
+        raise ParameterError(f"protocol={protocol!r} is not allowed: expected one of {', '.join(PROTOCOLS)}")
+    for a in agents:
+        if a not in AGENTS:
+            raise ParameterError(f"agents={a!r} is not allowed: expected some of {', '.join(AGENTS)}")
+    if isinstance(test_episodes, bool) or not isinstance(test_episodes, int) or test_episodes < 1:
+        raise ParameterError(f"test_episodes={test_episodes!r} is not allowed: expected an integer >= 1")
     low, high = MODELS[model]
     for level in levels:
         if level < low or (high is not None and level > high):
-            raise ParameterError(f"--levels {level:g} is not allowed for {model}: expected values in [{low}, {high}]")
+            raise ParameterError(f"levels={level:g} is not allowed for {model}: expected values in [{low}, {high}]")
     root = Path(out)
     rows: list[dict] = []
     if protocol == "train-noisy":
@@ -81,7 +85,7 @@ def noise_sweep(
             for level in levels
         }
         labelled = {f"{a} {level:g}": value for (a, level), value in experiments.items()}
-        summaries = run_many(labelled, workers, dask, force, progress)
+        summaries = run_many(labelled, execution)
         for a, level in experiments:
             s = summaries[f"{a} {level:g}"]
             for run, success in enumerate(s["late_success_per_run"]):
@@ -91,11 +95,11 @@ def noise_sweep(
         _fill_from_blocks(rows, root)
     else:
         trained = {a: (base.replace(agent=a, params={}), root / f"{a}-clean") for a in agents}
-        run_many(trained, workers, dask, force, progress)
+        run_many(trained, execution)
         for a, (config, folder) in trained.items():
             for level in levels:
                 cell = root / "test" / f"{a}-{level:g}.csv"
-                if cell.exists() and not force:
+                if cell.exists() and not execution.force:
                     rows += [dict(r) for r in read_csv(cell)]
                     continue
                 noisy = config.replace(env=_with_noise(config, _noise(model, level)))
@@ -107,7 +111,7 @@ def noise_sweep(
                     cell_rows.append({"agent": a, "level": level, "run": run, **rates, "nodes": agent.n_nodes})
                 atomic_write_csv(cell, SWEEP_COLUMNS, cell_rows)
                 rows += cell_rows
-                if progress:
+                if execution.progress:
                     print(f"tested {a} at {model}={level:g}", file=sys.stderr)
     atomic_write_csv(root / "sweep.csv", SWEEP_COLUMNS, rows)
     _plot(rows, agents, levels, model, root, protocol)

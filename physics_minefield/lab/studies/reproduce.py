@@ -7,7 +7,9 @@ import re
 import sys
 from pathlib import Path
 
+from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from render.plots import plot_curves
@@ -30,21 +32,19 @@ def reproduce(
     out: str | Path,
     base: ExperimentConfig,
     labels: tuple[str, ...] = tuple(AGENTS),
-    workers: int = 1,
-    dask: str | None = None,
-    force: bool = False,
-    progress: bool = True,
+    *,
+    execution: Execution = Execution(),
 ) -> str:
     """Run the comparison into ``out``; write the three figures and ``summary.md``; return the summary."""
     unknown = [label for label in labels if label not in AGENTS]
     if unknown:
-        raise ValueError(f"agent {unknown[0]!r} is not allowed: expected some of {', '.join(AGENTS)}")
+        raise ParameterError(f"labels={unknown[0]!r} is not allowed: expected some of {', '.join(AGENTS)}")
     root = Path(out)
     experiments = {
         label: (base.replace(agent=AGENTS[label][0], params=AGENTS[label][1]), root / folder_name(label))
         for label in labels
     }
-    summaries = run_many(experiments, workers, dask, force, progress)
+    summaries = run_many(experiments, execution)
     curves = {label: s["blocks"] for label, s in summaries.items()}
     plot_curves(
         curves, "success", root / "figure3_success.png", "success rate (%)", "Figure 3: success rate", percent=True
@@ -59,7 +59,7 @@ def reproduce(
     plot_curves(curves, "nodes", root / "figure5_nodes.png", "nodes", "Figure 5: network size")
     text = summary_markdown(summaries, base)
     atomic_write_text(root / "summary.md", text)
-    if progress:
+    if execution.progress:
         print(f"wrote {root / 'summary.md'} and three figures", file=sys.stderr)
     return text
 
