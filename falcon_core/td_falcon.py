@@ -88,7 +88,7 @@ class TDFalcon(DiscreteAgent):
             ],
             perfect_mismatch=p.perfect_mismatch,
         )
-        self._coded: dict[bytes, np.ndarray] = {}
+        self._coded: dict[tuple, np.ndarray] = {}
         # the last look-ups: ((state bytes, mask bytes, network version), Q per action, actions, winning nodes)
         self._lookups: tuple | None = None
         self._eye = None if self.continuous else np.eye(self.n_actions)
@@ -424,7 +424,7 @@ class TDFalcon(DiscreteAgent):
     def _code_state(self, state: object, name: str) -> np.ndarray:
         """The complement-coded state, cached for the few raw states a step presents again."""
         raw = state if isinstance(state, np.ndarray) else np.asarray(state, dtype=np.float64)
-        key = raw.tobytes() + raw.dtype.str.encode()
+        key = (raw.tobytes(), raw.dtype.str, raw.shape)
         coded = self._coded.get(key)
         if coded is None:
             coded = self.art.code(STATE, raw, name)

@@ -51,10 +51,14 @@ class MinefieldBase(gym.Env):
         self._sonar: list[float] = []
         self._sonar_ends: list[tuple[float, float]] = []
         self._bearing: tuple[float, ...] = ()
+        self.noise_random: np.random.Generator | None = None  # the noise draws; apart from the field drawing
+        self._invalid = False
 
     # ----------------------------------------------------------------- gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
+        if seed is not None or self.noise_random is None:
+            self.noise_random = np.random.Generator(np.random.PCG64(self.np_random.bit_generator.seed_seq.spawn(1)[0]))
         options = options or {}
         if "layout" in options:
             self.layout = layout_from_options(options["layout"], self.size)
@@ -73,6 +77,7 @@ class MinefieldBase(gym.Env):
         if self.outcome is not None:
             raise RuntimeError(f"step() called after the episode ended ({self.outcome}): call env.reset()")
         self.world.contacts.clear()
+        self._invalid = False
         self._carry_out(action)
         self.steps += 1
         self.trail.append(self.world.position)
@@ -87,11 +92,11 @@ class MinefieldBase(gym.Env):
         reward = 1.0 if self.outcome == "success" else 0.0
         if self.outcome is None and self.reward_scheme == "immediate":
             reward = 1.0 / (1.0 + self._distance_to_target())
-        if self.outcome is None:
-            self._settle()
-        else:
-            self._sense()
         terminated = self.outcome in ("success", "mine", "wall")
+        if terminated:
+            self._sense()
+        else:
+            self._settle()  # a time-out is no terminal state: it keeps its true mask
         return self._observation(), reward, terminated, self.outcome == "timeout", self._info()
 
     def render(self) -> np.ndarray | None:
@@ -154,7 +159,8 @@ class MinefieldBase(gym.Env):
 
     def _info(self) -> dict:
         info = {
-            "action_mask": self._mask.copy() if self.outcome is None else np.zeros(5, dtype=bool),
+            "action_mask": self.action_masks(),
+            "invalid_action": self._invalid,
             "shortest_distance": self._shortest_distance(),
             "steps": self.steps,
             **self._pose(),
@@ -162,6 +168,15 @@ class MinefieldBase(gym.Env):
         if self.outcome is not None:
             info["outcome"] = self.outcome
         return info
+
+    def action_masks(self) -> np.ndarray:
+        """The valid actions now (5 booleans; none after a terminating step), as ``info["action_mask"]``.
+
+        The method name is the one sb3-contrib's MaskablePPO looks for.
+        """
+        if self.outcome in ("success", "mine", "wall"):
+            return np.zeros(5, dtype=bool)
+        return self._mask.copy()
 
     def scene(self, hud: str = "") -> Scene:
         """A plain description of the current state for ``render`` (no pymunk objects)."""

@@ -10,11 +10,13 @@ import numpy as np
 
 from physics_minefield.base import MinefieldBase
 from physics_minefield.errors import Integer, MinefieldError, OneOf, Real, check
-from physics_minefield.noise import noisy_distances, noisy_octant
+from physics_minefield.motion import discrete_action
+from physics_minefield.noise import bearing_shift, noisy_distances
 from physics_minefield.sensors import ONE_HOT_BEARINGS, sonar_distances, sonar_readings
 
 SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))
-BEARINGS = {"octant": 8, "fine": 16, "continuous": 2}
+BEARINGS = {"octant": 8, "fine": 16, "continuous": 2}  # observation values of each bearing encoding
+FLIP_ANGLE = {"octant": math.pi / 4, "fine": math.pi / 8, "continuous": math.pi / 4}  # radians of one bearing_flip
 MAX_TURN = math.pi / 2  # radians per decision at action +-1
 
 
@@ -155,15 +157,17 @@ class MinefieldContinuousEnv(MinefieldBase):
     def _command(self, action: Any) -> tuple[float, float, float]:
         """(turn in radians, speed in cells/s, distance in cells) of one decision."""
         if self.controller == "moves":
-            if not self.action_space.contains(action):
-                raise ValueError(f"action={action!r} is not allowed: expected an integer in [0, 4]")
-            turn = (int(action) - 2) * math.pi / 4
+            move = discrete_action(action, 5)
+            self._invalid = not self._mask[move]
+            turn = (move - 2) * math.pi / 4
             octant = round((self.angle + turn) / (math.pi / 4))
             return turn, self.speed, math.sqrt(2.0) if octant % 2 else 1.0
         a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
-            raise ValueError(f"action={action!r} is not allowed: expected {self.action_space.shape[0]} finite values")
-        a = np.clip(a, -1.0, 1.0)
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)) or np.any(np.abs(a) > 1.0):
+            raise ValueError(
+                f"action={action!r} is not allowed: expected {self.action_space.shape[0]} values in [-1, 1] "
+                "(scale or clip the policy's output to the action space)"
+            )
         speed = self.speed
         if self.speed_control:
             speed = self.min_speed + (self.speed - self.min_speed) * (a[1] + 1.0) / 2.0
@@ -193,16 +197,16 @@ class MinefieldContinuousEnv(MinefieldBase):
         tx, ty = self.layout.target
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle
         if self.noise:
-            distances = noisy_distances(self.noise, distances, self.np_random)
-        self._sonar = [max(r, 1.0 / self.sonar_range) for r in sonar_readings(distances, "continuous")]
+            distances = noisy_distances(self.noise, distances, self.noise_random)
+            relative += bearing_shift(self.noise, self.noise_random) * FLIP_ANGLE[self.bearing]
+        floor = 1.0 / self.sonar_range  # the reading at the longest range; a dropped-out ray reads 0
+        self._sonar = [r if r == 0.0 else max(r, floor) for r in sonar_readings(distances, "continuous")]
         if self.bearing == "continuous":
             self._bearing = ((1.0 + math.sin(relative)) / 2.0, (1.0 + math.cos(relative)) / 2.0)
             return
         sectors = BEARINGS[self.bearing]
         sector = round(relative / (2 * math.pi / sectors)) % sectors
         if self.bearing == "octant":
-            if self.noise:
-                sector = noisy_octant(self.noise, sector, self.np_random)
             self._bearing = ONE_HOT_BEARINGS[sector]
         else:
             self._bearing = tuple(1.0 if i == sector else 0.0 for i in range(sectors))

@@ -12,7 +12,7 @@ from physics_minefield.base import MinefieldBase
 from physics_minefield.errors import OneOf, check
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import TURN_AROUND, destination, discrete_action, valid_moves
-from physics_minefield.noise import noisy_distances, noisy_octant
+from physics_minefield.noise import bearing_shift, noisy_distances
 from physics_minefield.sensors import ONE_HOT_BEARINGS, SONAR_OFFSETS, bearing_octant, sonar_distances, sonar_readings
 
 OBS_SONAR, OBS_BEARING = 5, 8
@@ -115,6 +115,7 @@ class MinefieldEnv(MinefieldBase):
             self.cell, self.heading = destination(self.cell, self.heading, action)
             self.world.sweep_move(self.cell)
         else:
+            self._invalid = True
             _, self.heading = destination(self.cell, self.heading, action)
 
     def _at_target(self) -> bool:
@@ -139,8 +140,9 @@ class MinefieldEnv(MinefieldBase):
         distances, self._sonar_ends = sonar_distances(self.world, self.world.position, directions, self._sonar_range)
         relative = bearing_octant(self.cell, self.layout.target, self.heading)
         if self.noise:
-            distances = noisy_distances(self.noise, distances, self.np_random)
-            relative = relative if relative is None else noisy_octant(self.noise, relative, self.np_random)
+            distances = noisy_distances(self.noise, distances, self.noise_random)
+            if relative is not None:
+                relative = (relative + bearing_shift(self.noise, self.noise_random)) % 8
         self._sonar = sonar_readings(distances, self.sonar_mode)
         self._bearing = (0.0,) * OBS_BEARING if relative is None else ONE_HOT_BEARINGS[relative]
 

@@ -86,19 +86,21 @@ def layout_from_options(spec: Mapping, size: int) -> Layout:
             raise MinefieldError(f"options['layout'] needs {key!r}: an (x, y) cell")
 
     def cell(name: str, value: object) -> Cell:
-        try:
-            x, y = (int(v) for v in value)  # type: ignore[union-attr]
-        except (TypeError, ValueError):
-            raise MinefieldError(
-                f"layout {name}={value!r} is not allowed: expected an (x, y) pair of integers"
-            ) from None
+        pair = tuple(value) if isinstance(value, (tuple, list, np.ndarray)) else ()
+        whole = all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in pair)
+        if len(pair) != 2 or not whole:
+            raise MinefieldError(f"layout {name}={value!r} is not allowed: expected an (x, y) pair of integers")
+        x, y = (int(v) for v in pair)
         if not (0 <= x < size and 0 <= y < size):
             raise MinefieldError(f"layout {name}={value!r} is off the field: x and y must lie in [0, {size - 1}]")
         return (x, y)
 
     vehicle = cell("vehicle", spec["vehicle"])
     target = cell("target", spec["target"])
-    mines = tuple(cell(f"mines[{i}]", m) for i, m in enumerate(spec.get("mines", ())))
+    listed = spec.get("mines", ())
+    if not isinstance(listed, (tuple, list)):
+        raise MinefieldError(f"layout mines={listed!r} is not allowed: expected a list of (x, y) cells (may be empty)")
+    mines = tuple(cell(f"mines[{i}]", m) for i, m in enumerate(listed))
     if vehicle == target:
         raise MinefieldError(f"layout target={target!r} overlaps the vehicle: they must be on different cells")
     occupied = {vehicle, target}

@@ -9,10 +9,15 @@ A spec is a comma-separated list ``name=value`` applied in order, for example
 | ``sonar_mult`` | sigma | ``d' = d * exp(sigma * z)``, z ~ N(0, 1) (median d) |
 | ``sonar_dropout`` | p | with probability p: ``d' = inf`` (nothing in range: reads 0) |
 | ``sonar_echo`` | p | with probability p: ``d' = u * d``, u ~ U(0, 1) (a spurious nearer echo) |
-| ``bearing_flip`` | p | with probability p the octant moves by -1 or +1 (even odds) |
+| ``bearing_flip`` | p | with probability p the bearing reads one sector to either side (even odds) |
 
-Every draw comes from the environment's ``np_random``; a model at level 0 draws nothing, so
-level 0 is exactly the noiseless environment.
+A bearing sector is an octant; a sixteenth of the turn for the continuous world's fine
+bearing, and 45 degrees for its continuous (sin, cos) bearing.
+
+Every draw comes from the environment's noise generator, which is derived from the seed
+given to ``reset(seed=...)`` and kept apart from the field drawing: a noisy run sees the same
+fields as a clean run with the same seed, so comparisons across noise levels are paired. A
+model at level 0 draws nothing, so level 0 is exactly the noiseless environment.
 """
 
 from __future__ import annotations
@@ -80,9 +85,10 @@ def noisy_distances(models: tuple[NoiseModel, ...], distances: list[float], rng:
     return d.tolist()
 
 
-def noisy_octant(models: tuple[NoiseModel, ...], octant: int, rng: np.random.Generator) -> int:
-    """Apply the bearing model to a relative octant 0..7."""
+def bearing_shift(models: tuple[NoiseModel, ...], rng: np.random.Generator) -> int:
+    """How many sectors the bearing models shift a reading: +1 or -1 per flip, 0 without one."""
+    shift = 0
     for model in models:
         if model.name == "bearing_flip" and model.level > 0.0 and rng.random() < model.level:
-            octant = (octant + (1 if rng.random() < 0.5 else -1)) % 8
-    return octant
+            shift += 1 if rng.random() < 0.5 else -1
+    return shift

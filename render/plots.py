@@ -6,12 +6,10 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from render.files import publish, temporary_beside
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 
 COLOURS = ("#1f5fbf", "#d2452c", "#2e9a4a", "#8a4fbf", "#c08a12", "#333333", "#17a2b8", "#e377c2")
 
@@ -50,7 +48,9 @@ def plot_bands(
     percent: bool = False,
 ) -> None:
     """Plot mean with a shaded 95% band, one line per label: ``(x values, means, ci95 half-widths)``."""
-    figure, axes = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    figure = Figure(figsize=(6.4, 4.2), dpi=120)  # drawn off-screen; the caller's pyplot backend is left alone
+    FigureCanvasAgg(figure)
+    axes = figure.subplots()
     scale = 100.0 if percent else 1.0
     for colour, (label, (x, means, half)) in zip(COLOURS * 4, series.items()):
         m = [v * scale for v in means]
@@ -71,7 +71,7 @@ def plot_bands(
     _save(figure, path)
 
 
-def _save(figure: plt.Figure, path: str | os.PathLike) -> None:
+def _save(figure: Figure, path: str | os.PathLike) -> None:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_beside(target, target.suffix)
@@ -79,5 +79,4 @@ def _save(figure: plt.Figure, path: str | os.PathLike) -> None:
         figure.savefig(tmp)
         publish(tmp, target)
     finally:
-        plt.close(figure)
         tmp.unlink(missing_ok=True)

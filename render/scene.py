@@ -41,11 +41,23 @@ class Scene:
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     """The scene a fraction ``t`` (0 to 1) of the way from ``a`` to ``b``.
 
-    The vehicle and its heading move; the rays stay as ``a`` sensed them (they show what the
-    decision was based on) until ``t`` reaches 1, where ``b`` is returned whole.
+    The vehicle and its heading move. The rays stay attached to the moving vehicle: each keeps
+    its angle to the heading, and its length is blended between what ``a`` and ``b`` sensed;
+    its reading (its colour) stays the one the decision was based on. At ``t`` = 1, ``b`` whole.
     """
     if t >= 1.0:
         return b
     vehicle = (a.vehicle[0] + (b.vehicle[0] - a.vehicle[0]) * t, a.vehicle[1] + (b.vehicle[1] - a.vehicle[1]) * t)
     turn = (b.heading - a.heading + math.pi) % (2 * math.pi) - math.pi
-    return replace(a, vehicle=vehicle, heading=a.heading + turn * t, trail=a.trail + (vehicle,), hud=b.hud)
+    heading = a.heading + turn * t
+    rays = []
+    for index, ray in enumerate(a.rays):
+        dx, dy = ray.end[0] - ray.start[0], ray.end[1] - ray.start[1]
+        length = math.hypot(dx, dy)
+        if index < len(b.rays):
+            after = b.rays[index]
+            length += (math.hypot(after.end[0] - after.start[0], after.end[1] - after.start[1]) - length) * t
+        angle = heading + (math.atan2(dy, dx) - a.heading)
+        end = (vehicle[0] + length * math.cos(angle), vehicle[1] + length * math.sin(angle))
+        rays.append(Ray(vehicle, end, ray.reading))
+    return replace(a, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)

@@ -114,9 +114,9 @@ class ExperimentConfig:
         check_int("seed", self.seed, 0)
         check_int("block", self.block, 1)
         object.__setattr__(self, "params", dict(self.params))
-        if self.agent == "bp" and self.env.steering:
+        if self.agent in ("ae", "bp") and self.env.steering:
             raise ParameterError(
-                "agent='bp' is not allowed with continuous steering: the BP baseline chooses among discrete "
+                f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
                 "moves; use controller='moves' or agent='da'"
             )
         resolved_params(self.agent, self.params, self.env)

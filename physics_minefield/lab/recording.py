@@ -16,7 +16,7 @@ from falcon_core.agent import Agent
 from physics_minefield.lab.config import AGENTS, ExperimentConfig
 from physics_minefield.lab.factories import make_env, to_agent_action, to_env_action
 from physics_minefield.lab.trials import run_trials
-from render.draw import draw_scene, end_card
+from render.draw import MAX_FRAME, MIN_FRAME, draw_scene, end_card
 from render.scene import Scene, interpolate
 from render.still import save_png
 from render.video import VideoWriter, tile
@@ -29,9 +29,17 @@ class VideoSettings:
     """How episodes become frames."""
 
     fps: int = 30  # frames per second, in [1, 240]
-    size: int = 512  # pixels a side of one episode's frame, even, >= 64
+    size: int = 512  # pixels a side of one episode's frame, even, in [64, 4096]
     move_seconds: float = 0.2  # screen time of one decision
     end_seconds: float = 0.8  # screen time of the end card of an episode
+
+    def __post_init__(self) -> None:
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
+            raise ParameterError(f"fps={self.fps!r} is not allowed: expected an integer in [1, 240]")
+        if not isinstance(self.size, int) or not MIN_FRAME <= self.size <= MAX_FRAME or self.size % 2:
+            raise ParameterError(
+                f"size={self.size!r} is not allowed: expected an even number of pixels in [{MIN_FRAME}, {MAX_FRAME}]"
+            )
 
     @property
     def frames_per_move(self) -> int:

@@ -32,23 +32,30 @@ def run_trials(
     agent = agent if agent is not None else make_agent(config, agent_seed, env)
     clock = time.perf_counter_ns
     records = []
+    sarsa = getattr(getattr(agent, "params", None), "td_rule", "q") == "sarsa"
     obs, info = env.reset(seed=env_seed)
     for trial in range(config.trials):
         if trial:
             obs, info = env.reset()
-        agent_ns = cycle_ns = 0
+        t0 = clock()
+        action = agent.act(obs, info.get("action_mask"))
+        agent_ns = cycle_ns = clock() - t0
         while True:
-            t0 = clock()
-            action = agent.act(obs, info.get("action_mask"))
             t1 = clock()
             next_obs, reward, terminated, truncated, next_info = env.step(to_env_action(env, action))
             t2 = clock()
             done = terminated or truncated
-            agent.learn(obs, action, reward, next_obs, done, None if done else next_info.get("action_mask"))
+            next_mask = None if done else next_info.get("action_mask")
+            if sarsa:  # the next action is chosen first: its Q is the target
+                next_action = None if done else agent.act(next_obs, next_mask)
+                agent.learn(obs, action, reward, next_obs, done, next_mask, next_action)
+            else:
+                agent.learn(obs, action, reward, next_obs, done, next_mask)
+                next_action = None if done else agent.act(next_obs, next_mask)
             t3 = clock()
-            agent_ns += (t1 - t0) + (t3 - t2)
-            cycle_ns += t3 - t0
-            obs, info = next_obs, next_info
+            agent_ns += t3 - t2
+            cycle_ns += t3 - t1
+            obs, info, action = next_obs, next_info, next_action
             if done:
                 break
         steps = next_info["steps"]

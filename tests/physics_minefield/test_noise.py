@@ -9,7 +9,7 @@ from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.studies.noise_sweep import SWEEP_COLUMNS, noise_sweep
-from physics_minefield.noise import noisy_distances, noisy_octant, parse_noise
+from physics_minefield.noise import bearing_shift, noisy_distances, parse_noise
 
 
 def observations(noise: str, seed: int, steps: int = 300) -> np.ndarray:
@@ -64,7 +64,7 @@ def test_dropout_and_echo_rates():
 def test_bearing_flips_by_one_octant_either_way():
     rng = np.random.default_rng(3)
     models = parse_noise("bearing_flip=0.25")
-    out = np.array([noisy_octant(models, 4, rng) for _ in range(40_000)])
+    out = np.array([(4 + bearing_shift(models, rng)) % 8 for _ in range(40_000)])
     assert abs((out != 4).mean() - 0.25) < 0.01
     assert set(np.unique(out)) == {3, 4, 5} and abs((out == 3).mean() - (out == 5).mean()) < 0.01
 
