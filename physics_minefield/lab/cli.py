@@ -67,6 +67,21 @@ def _positive(text: str) -> int:
     return value
 
 
+def _groups(text: str) -> tuple[int, ...]:
+    """``N`` (groups 0 to N-1) or a comma-separated list of group numbers."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected N or a list like 1,2") from None
+    if len(values) == 1:
+        if values[0] < 1:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected N >= 1 or a list like 1,2")
+        return tuple(range(values[0]))
+    if min(values) < 0 or len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected distinct group numbers >= 0")
+    return values
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -93,6 +108,19 @@ def _experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: 
     group.add_argument("--runs", type=_positive, help=f"independent runs (default {defaults['runs']})")
     group.add_argument("--seed", type=_seed, help="base seed; run r draws its seeds from (seed, r) (default 0)")
     group.add_argument("--block", type=_positive, help="trials a summary block (default 200)")
+    group.add_argument(
+        "--seed-groups",
+        type=_groups,
+        default=(0,),
+        metavar="N|LIST",
+        help="seed groups to run: N (groups 0..N-1) or a list like 1,2; group 0 is for choosing parameters, "
+        "the others are held out (default 1: group 0)",
+    )
+    group.add_argument(
+        "--evaluation-episodes",
+        type=int,
+        help="greedy episodes on fresh fields after training, 0 for none (default 500)",
+    )
     group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
 
 
@@ -144,7 +172,8 @@ def _execution(args: argparse.Namespace) -> Execution:
 
 def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) -> ExperimentConfig:
     """The configuration from the command's defaults, then ``--config``, then explicit options."""
-    data: dict = {k: v for k, v in defaults.items() if k in ("agent", "trials", "runs", "seed", "block")}
+    keys = ("agent", "trials", "runs", "seed", "block", "evaluation_episodes")
+    data: dict = {k: v for k, v in defaults.items() if k in keys}
     if getattr(args, "config", None):
         loaded = load_toml(args.config)
         if study and ({"agent", "params"} & set(loaded)):
@@ -155,7 +184,7 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
         data.update({k: v for k, v in loaded.items() if k not in ("env", "params")})
         data["env"] = loaded.get("env", {})
         data["params"] = loaded.get("params", {})
-    for key in ("agent", "trials", "runs", "seed", "block"):
+    for key in keys:
         if getattr(args, key, None) is not None:
             data[key] = getattr(args, key)
     if not isinstance(data.get("env", {}), dict) or not isinstance(data.get("params", {}), dict):
@@ -183,17 +212,21 @@ VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    from physics_minefield.lab.results import run_experiment
+    from physics_minefield.lab.report import grouped
+    from physics_minefield.lab.results import run_many
 
     config = build_config(args, TRAIN)
-    summary = run_experiment(config, args.out, _execution(args))
-    late = summary["late"]
-    print(
-        f"{config.agent}: late success {late['success']['mean'] * 100:.1f}% "
-        f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
-        f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.0f} us/cycle (agent); "
-        f"results in {args.out}"
-    )
+    summaries = run_many(grouped({config.agent: (config, Path(args.out))}, args.seed_groups), _execution(args))
+    for summary, group in zip(summaries.values(), args.seed_groups):
+        late = summary["late"]
+        greedy = summary["greedy"]["success"]["mean"]
+        print(
+            f"{config.agent} (seed group {group}): late success {late['success']['mean'] * 100:.1f}% "
+            f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
+            + ("" if greedy != greedy else f"greedy {greedy * 100:.1f}%, ")
+            + f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.1f} us/step (agent)"
+        )
+    print(f"results in {args.out}")
 
 
 def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, ...]:
@@ -211,13 +244,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.reproduce import reproduce
 
     labels = _labels(args.agents, list(LABELS), "--agents")
-    print(reproduce(args.out, build_config(args, REPRODUCE, study=True), labels, execution=_execution(args)))
+    config = build_config(args, REPRODUCE, study=True)
+    print(reproduce(args.out, config, labels, groups=args.seed_groups, execution=_execution(args)))
 
 
 def _cmd_ablation(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.ablation import ablation
 
-    print(ablation(args.out, build_config(args, ABLATION, study=True), execution=_execution(args)))
+    config = build_config(args, ABLATION, study=True)
+    print(ablation(args.out, config, groups=args.seed_groups, execution=_execution(args)))
 
 
 def _cmd_sweep(args: argparse.Namespace) -> None:
@@ -235,6 +270,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         levels=levels,
         protocol=args.protocol,
         test_episodes=args.test_episodes,
+        groups=args.seed_groups,
         execution=_execution(args),
     )
     print(f"{len(rows)} rows in {Path(args.out) / 'sweep.csv'}; plots sweep_success.png, sweep_nodes.png")

@@ -102,8 +102,10 @@ class ExperimentConfig:
     agent: str = "da"  # "da" (direct code access), "ae" (action enumeration) or "bp" (backprop)
     trials: int = 3000  # trials (episodes) a run, >= 1
     runs: int = 1  # independent runs, >= 1
-    seed: int = 0  # base seed; run r draws its own seeds from (seed, r)
+    seed: int = 0  # base seed; run r draws its own seeds from (seed, r) and the seed group
+    seed_group: int = 0  # >= 0; group 0 is where parameters are chosen, the others are held out
     block: int = 200  # trials a summary block, >= 1
+    evaluation_episodes: int = 500  # greedy episodes on fresh fields after training, >= 0 (0: none)
     env: EnvConfig = field(default_factory=EnvConfig)
     params: Mapping[str, Any] = field(default_factory=dict)  # agent parameters (preset, rho, ...)
 
@@ -112,7 +114,9 @@ class ExperimentConfig:
         check_int("trials", self.trials, 1)
         check_int("runs", self.runs, 1)
         check_int("seed", self.seed, 0)
+        check_int("seed_group", self.seed_group, 0)
         check_int("block", self.block, 1)
+        check_int("evaluation_episodes", self.evaluation_episodes, 0)
         object.__setattr__(self, "params", dict(self.params))
         if self.agent in ("ae", "bp") and self.env.steering:
             raise ParameterError(
@@ -128,7 +132,9 @@ class ExperimentConfig:
             "trials": self.trials,
             "runs": self.runs,
             "seed": self.seed,
+            "seed_group": self.seed_group,
             "block": self.block,
+            "evaluation_episodes": self.evaluation_episodes,
             "env": dataclasses.asdict(self.env),
             "params": {k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()},
             "resolved_params": resolved_params(self.agent, self.params, self.env),

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.trials import run_trials
 
 
@@ -29,6 +30,7 @@ class RunResult:
     trials: list[dict]
     agent_npz: bytes
     seconds: float
+    evaluation: dict | None = None  # the greedy evaluation after training (None when switched off)
 
 
 def execute_run(config_dict: dict, run: int) -> RunResult:
@@ -36,11 +38,14 @@ def execute_run(config_dict: dict, run: int) -> RunResult:
     config = ExperimentConfig.from_dict(config_dict)
     start = time.perf_counter()
     records, agent = run_trials(config, run)
+    evaluation = None
+    if config.evaluation_episodes:
+        evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "agent.npz"
         agent.save(path)
         data = path.read_bytes()
-    return RunResult(run, records, data, time.perf_counter() - start)
+    return RunResult(run, records, data, time.perf_counter() - start, evaluation)
 
 
 class StopRequested(BaseException):

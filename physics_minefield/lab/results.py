@@ -18,7 +18,7 @@ from tqdm import tqdm
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution, Executor
-from physics_minefield.lab.stats import across_runs, blocks, interval, summarize
+from physics_minefield.lab.stats import LATE_TRIALS, across_runs, blocks, interval, summarize, trials_to
 from physics_minefield.lab.storage import (
     atomic_write_bytes,
     atomic_write_csv,
@@ -83,10 +83,14 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     return folder
 
 
-def finished_runs(folder: Path, runs: int) -> list[int]:
-    """The runs whose files are already complete in ``folder``."""
+def finished_runs(folder: Path, config: ExperimentConfig) -> list[int]:
+    """The runs whose files are already complete in ``folder`` (the trial table is written last)."""
     return [
-        r for r in range(runs) if (folder / "runs" / f"run{r}.csv").exists() and (folder / f"agent-run{r}.npz").exists()
+        r
+        for r in range(config.runs)
+        if (folder / "runs" / f"run{r}.csv").exists()
+        and (folder / f"agent-run{r}.npz").exists()
+        and (not config.evaluation_episodes or (folder / "runs" / f"eval{r}.json").exists())
     ]
 
 
@@ -102,15 +106,18 @@ def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: E
         for label, (config, out) in experiments.items():
             locks.enter_context(FolderLock(check_writable(out)))
             folder = prepare_out(config, out, execution.force)
-            done = finished_runs(folder, config.runs)
+            done = finished_runs(folder, config)
             if done and execution.progress:
                 print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
             tasks += [(label, config.to_dict(), r) for r in range(config.runs) if r not in done]
+
         hide = not execution.progress or not tasks
         with tqdm(total=len(tasks), desc="runs", unit="run", disable=hide, file=sys.stderr) as bar:
             for label, result in executor.run(tasks):
                 folder = Path(experiments[label][1])
                 atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
+                if result.evaluation is not None:
+                    atomic_write_json(folder / "runs" / f"eval{result.run}.json", result.evaluation)
                 atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
                 bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
                 bar.update(1)
@@ -181,13 +188,22 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
         BLOCK_COLUMNS,
         ({"run": r, **b} for r, bs in enumerate(per_run_blocks) for b in bs),
     )
-    late = [summarize(trials[-min(len(trials), 1000) :]) for trials in per_run]
+    late = [summarize(trials[-min(len(trials), LATE_TRIALS) :]) for trials in per_run]
+    evaluations = (
+        [json.loads((folder / "runs" / f"eval{r}.json").read_text()) for r in range(config.runs)]
+        if config.evaluation_episodes
+        else []
+    )
     summary = {
         "config": config.to_dict(),
         "versions": versions(),
         "blocks": across_runs(per_run_blocks),
-        "late_trials": min(config.trials, 1000),
+        "late_trials": min(config.trials, LATE_TRIALS),
         "late_success_per_run": [round(s["success"], 4) for s in late],
+        "late_nodes_per_run": [s["nodes"] for s in late],
+        "trials_to_90_per_run": [trials_to(trials, 0.9, config.block) for trials in per_run],
+        "greedy_per_run": evaluations,
+        "greedy": {k: interval([e[k] for e in evaluations]) for k in ("success", "mine", "timeout", "us_decision")},
         "late": {
             k: interval([s[k] for s in late]) for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent")
         },

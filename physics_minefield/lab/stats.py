@@ -41,6 +41,7 @@ _T975 = (
     2.042,
 )
 BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_cycle", "us_agent")
+LATE_TRIALS = 1000  # the last trials of a run that its "late" figures summarize
 
 
 def normalized_steps(trials: Sequence[dict]) -> float:
@@ -105,3 +106,12 @@ def across_runs(per_run_blocks: Sequence[Sequence[dict]]) -> list[dict]:
             entry[metric] = interval([float(r[metric]) for r in rows])
         out.append(entry)
     return out
+
+
+def trials_to(trials: Sequence[dict], level: float, window: int) -> int | None:
+    """The first trial at which the success over the last ``window`` trials reaches ``level`` (None: never)."""
+    wins = np.cumsum([t["outcome"] == "success" for t in trials])
+    for end in range(window, len(trials) + 1):
+        if wins[end - 1] - (wins[end - window - 1] if end > window else 0) >= level * window:
+            return end
+    return None

@@ -14,9 +14,18 @@ from physics_minefield.lab.factories import make_agent, make_env, to_env_action
 TRIAL_COLUMNS = ("run", "trial", "outcome", "steps", "shortest_distance", "nodes", "epsilon", "us_cycle", "us_agent")
 
 
-def run_seeds(seed: int, run: int) -> tuple[int, int]:
-    """The environment seed and the agent seed of run ``run``."""
-    env_seed, agent_seed = np.random.SeedSequence([seed, run]).generate_state(2)
+GROUP_SALT = 0x5EED  # mixed into the seeds of every seed group but group 0
+EVALUATION_SALT = 7919  # mixed into the seeds of the fresh fields of a greedy evaluation
+
+
+def run_entropy(seed: int, run: int, group: int = 0) -> list[int]:
+    """The entropy every random stream of a run derives from; group 0 keeps the seeds of version 0.1."""
+    return [seed, run] if group == 0 else [seed, run, GROUP_SALT, group]
+
+
+def run_seeds(seed: int, run: int, group: int = 0) -> tuple[int, int]:
+    """The environment seed and the agent seed of run ``run`` of seed group ``group``."""
+    env_seed, agent_seed = np.random.SeedSequence(run_entropy(seed, run, group)).generate_state(2)
     return int(env_seed), int(agent_seed)
 
 
@@ -27,7 +36,7 @@ def run_trials(
     agent: TDFalcon | BPQLearner | None = None,
 ) -> tuple[list[dict], TDFalcon | BPQLearner]:
     """Train one agent for ``config.trials`` trials and return the per-trial records and the agent."""
-    env_seed, agent_seed = run_seeds(config.seed, run)
+    env_seed, agent_seed = run_seeds(config.seed, run, config.seed_group)
     env = make_env(config)
     agent = agent if agent is not None else make_agent(config, agent_seed, env)
     clock = time.perf_counter_ns

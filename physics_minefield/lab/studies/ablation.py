@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.report import grouped, label_of, table
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from physics_minefield.lab.studies.reproduce import folder_name
@@ -50,6 +50,7 @@ def ablation(
     base: ExperimentConfig,
     variants: dict[str, dict] | None = None,
     *,
+    groups: tuple[int, ...] = (0,),
     execution: Execution = Execution(),
 ) -> str:
     """Run every variant with the same seeds into ``out``; write ``ablation.md`` and the curves plot."""
@@ -59,41 +60,40 @@ def ablation(
         label: (base.replace(agent="da", params=params), root / folder_name(label))
         for label, params in variants.items()
     }
-    summaries = run_many(experiments, execution)
+    summaries = run_many(grouped(experiments, groups), execution)
     plot_curves(
-        {k: s["blocks"] for k, s in summaries.items()},
+        {
+            label_of(k): s["blocks"]
+            for k, s in summaries.items()
+            if k == label_of(k) or k.endswith(f"[group {groups[0]}]")
+        },
         "success",
         root / "ablation_success.png",
         "success rate (%)",
         "Direct code access: ablation",
         percent=True,
     )
-    text = ablation_markdown(summaries, variants, base)
+    text = ablation_markdown(summaries, variants, base, groups)
     atomic_write_text(root / "ablation.md", text)
     if execution.progress:
         print(f"wrote {root / 'ablation.md'}", file=sys.stderr)
     return text
 
 
-def ablation_markdown(summaries: dict[str, dict], variants: dict[str, dict], base: ExperimentConfig) -> str:
-    """The ablation table as Markdown."""
+def ablation_markdown(
+    summaries: dict[str, dict], variants: dict[str, dict], base: ExperimentConfig, groups: tuple[int, ...] = (0,)
+) -> str:
+    """The ablation table as Markdown: every variant per seed group, and its held-out groups pooled."""
     late = next(iter(summaries.values()))["late_trials"]
     first = base.trials - late + 1
     lines = [
-        f"# DA ablation: {base.runs} runs x {base.trials} trials, seed {base.seed}; "
-        f"late = trials {first}-{base.trials}",
+        f"# DA ablation: {base.runs} runs x {base.trials} trials a seed group, seed {base.seed}, seed groups "
+        f"{list(groups)}; late = trials {first}-{base.trials}; greedy = {base.evaluation_episodes} fresh fields",
         "",
-        "| variant | mean late success % | worst run % | runs >= 90% | nodes | normalized steps | agent us/cycle |",
-        "|---|---|---|---|---|---|---|",
+        *table(summaries, groups),
+        "",
+        "Parameters of each variant (a preset, then the values that differ from it):",
+        "",
     ]
-    for label, s in summaries.items():
-        per_run = s["late_success_per_run"]
-        steps = s["late"]["normalized_steps"]["mean"]
-        lines.append(
-            f"| {label} | {s['late']['success']['mean'] * 100:.1f} | {min(per_run) * 100:.1f} | "
-            f"{s['runs_at_90']}/{len(per_run)} | {s['late']['nodes']['mean']:.0f} | "
-            f"{'-' if math.isnan(steps) else f'{steps:.3f}'} | {s['late']['us_agent']['mean']:.0f} |"
-        )
-    lines += ["", "Parameters of each variant (a preset, then the values that differ from it):", ""]
     lines += [f"- {label}: `{params}`" for label, params in variants.items()]
     return "\n".join(lines) + "\n"

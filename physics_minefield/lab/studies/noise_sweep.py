@@ -11,41 +11,22 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from falcon_core import ParameterError, load_agent
 from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
+from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.factories import make_env, to_env_action
 from physics_minefield.lab.results import run_many
-from physics_minefield.lab.stats import interval
+from physics_minefield.lab.stats import LATE_TRIALS, interval
 from physics_minefield.lab.storage import atomic_write_csv, read_csv
 from physics_minefield.noise import MODELS
 from render.plots import plot_bands
 
 PROTOCOLS = ("train-noisy", "train-clean-test-noisy")
-SWEEP_COLUMNS = ("agent", "level", "run", "success", "mine", "timeout", "nodes")
+SWEEP_COLUMNS = ("agent", "group", "level", "run", "success", "mine", "timeout", "nodes")
 
 
 def _noise(model: str, level: float) -> str:
     return "" if level == 0 else f"{model}={level:g}"
-
-
-def evaluate(agent, config: ExperimentConfig, episodes: int, seed: int) -> dict:  # noqa: ANN001
-    """Greedy success, mine and time-out rates of a trained agent over ``episodes`` episodes."""
-    env = make_env(config)
-    outcomes = []
-    obs, info = env.reset(seed=seed)
-    for episode in range(episodes):
-        if episode:
-            obs, info = env.reset()
-        while True:
-            action = agent.act(obs, info.get("action_mask"), explore=False)
-            obs, _, terminated, truncated, info = env.step(to_env_action(env, action))
-            if terminated or truncated:
-                outcomes.append(info["outcome"])
-                break
-    return {k: outcomes.count(k) / episodes for k in ("success", "mine", "timeout")}
 
 
 def noise_sweep(
@@ -57,9 +38,13 @@ def noise_sweep(
     levels: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0),
     protocol: str = "train-noisy",
     test_episodes: int = 500,
+    groups: tuple[int, ...] = (0,),
     execution: Execution = Execution(),
 ) -> list[dict]:
-    """Run the sweep into ``out``; write ``sweep.csv`` and two plots; return the rows."""
+    """Run the sweep into ``out`` (every seed group); write ``sweep.csv`` and two plots; return the rows.
+
+    Every level of a seed group sees the same fields (the noise has a generator of its own).
+    """
     if model not in MODELS:
         raise ParameterError(f"model={model!r} is not allowed: expected one of {', '.join(MODELS)}")
     if protocol not in PROTOCOLS:
@@ -75,44 +60,53 @@ def noise_sweep(
             raise ParameterError(f"levels={level:g} is not allowed for {model}: expected values in [{low}, {high}]")
     root = Path(out)
     rows: list[dict] = []
+    cells = [(a, g) for a in agents for g in groups]
+
+    def folder(a: str, g: int, name: str) -> Path:
+        return root / name if groups == (0,) else root / name / f"group-{g}"
+
     if protocol == "train-noisy":
         experiments = {
-            (a, level): (
-                base.replace(agent=a, params={}, env=_with_noise(base, _noise(model, level))),
-                root / f"{a}-{level:g}",
+            f"{a} {level:g} [group {g}]": (
+                base.replace(agent=a, params={}, seed_group=g, env=_with_noise(base, _noise(model, level))),
+                folder(a, g, f"{a}-{level:g}"),
             )
-            for a in agents
+            for a, g in cells
             for level in levels
         }
-        labelled = {f"{a} {level:g}": value for (a, level), value in experiments.items()}
-        summaries = run_many(labelled, execution)
-        for a, level in experiments:
-            s = summaries[f"{a} {level:g}"]
-            for run, success in enumerate(s["late_success_per_run"]):
-                rows.append(
-                    {"agent": a, "level": level, "run": run, "success": success, "mine": "", "timeout": "", "nodes": ""}
-                )
-        _fill_from_blocks(rows, root)
-    else:
-        trained = {a: (base.replace(agent=a, params={}), root / f"{a}-clean") for a in agents}
-        run_many(trained, execution)
-        for a, (config, folder) in trained.items():
+        summaries = run_many(experiments, execution)
+        for a, g in cells:
             for level in levels:
-                cell = root / "test" / f"{a}-{level:g}.csv"
+                key = f"{a} {level:g} [group {g}]"
+                trials_folder = experiments[key][1]
+                for run, success in enumerate(summaries[key]["late_success_per_run"]):
+                    row = {"agent": a, "group": g, "level": level, "run": run, "success": success}
+                    rows.append({**row, **_late_rates(trials_folder, run)})
+    else:
+        trained = {
+            f"{a} [group {g}]": (base.replace(agent=a, params={}, seed_group=g), folder(a, g, f"{a}-clean"))
+            for a, g in cells
+        }
+        run_many(trained, execution)
+        for (a, g), (config, trained_folder) in zip(cells, trained.values()):
+            for level in levels:
+                cell = root / "test" / (f"{a}-{level:g}.csv" if groups == (0,) else f"{a}-{level:g}-group-{g}.csv")
                 if cell.exists() and not execution.force:
                     rows += [dict(r) for r in read_csv(cell)]
                     continue
                 noisy = config.replace(env=_with_noise(config, _noise(model, level)))
                 cell_rows = []
                 for run in range(config.runs):
-                    agent = load_agent(str(folder / f"agent-run{run}.npz"))
-                    seed = int(np.random.SeedSequence([config.seed, run, 7919]).generate_state(1)[0])
-                    rates = evaluate(agent, noisy, test_episodes, seed)
-                    cell_rows.append({"agent": a, "level": level, "run": run, **rates, "nodes": agent.n_nodes})
+                    agent = load_agent(str(trained_folder / f"agent-run{run}.npz"))
+                    rates = greedy_evaluation(agent, noisy, test_episodes, evaluation_seed(config, run))
+                    rates = {k: rates[k] for k in ("success", "mine", "timeout")}
+                    cell_rows.append(
+                        {"agent": a, "group": g, "level": level, "run": run, **rates, "nodes": agent.n_nodes}
+                    )
                 atomic_write_csv(cell, SWEEP_COLUMNS, cell_rows)
                 rows += cell_rows
                 if execution.progress:
-                    print(f"tested {a} at {model}={level:g}", file=sys.stderr)
+                    print(f"tested {a} (seed group {g}) at {model}={level:g}", file=sys.stderr)
     atomic_write_csv(root / "sweep.csv", SWEEP_COLUMNS, rows)
     _plot(rows, agents, levels, model, root, protocol)
     return rows
@@ -122,14 +116,15 @@ def _with_noise(config: ExperimentConfig, noise: str) -> EnvConfig:
     return dataclasses.replace(config.env, noise=noise)
 
 
-def _fill_from_blocks(rows: list[dict], root: Path) -> None:
-    """Add late mine and time-out rates and final nodes to train-noisy rows from each run's trials."""
-    for row in rows:
-        trials = read_csv(root / f"{row['agent']}-{row['level']:g}" / "runs" / f"run{row['run']}.csv")
-        late = trials[-min(len(trials), 1000) :]
-        row["mine"] = sum(t["outcome"] == "mine" for t in late) / len(late)
-        row["timeout"] = sum(t["outcome"] == "timeout" for t in late) / len(late)
-        row["nodes"] = int(late[-1]["nodes"])
+def _late_rates(folder: Path, run: int) -> dict:
+    """Late mine and time-out rates and the final node count of one run of a train-noisy cell."""
+    trials = read_csv(folder / "runs" / f"run{run}.csv")
+    late = trials[-min(len(trials), LATE_TRIALS) :]
+    return {
+        "mine": sum(t["outcome"] == "mine" for t in late) / len(late),
+        "timeout": sum(t["outcome"] == "timeout" for t in late) / len(late),
+        "nodes": int(late[-1]["nodes"]),
+    }
 
 
 def _plot(

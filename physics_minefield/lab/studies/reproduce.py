@@ -10,6 +10,7 @@ from pathlib import Path
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.report import grouped, label_of, table
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from render.plots import plot_curves
@@ -33,9 +34,14 @@ def reproduce(
     base: ExperimentConfig,
     labels: tuple[str, ...] = tuple(AGENTS),
     *,
+    groups: tuple[int, ...] = (0,),
     execution: Execution = Execution(),
 ) -> str:
-    """Run the comparison into ``out``; write the three figures and ``summary.md``; return the summary."""
+    """Run the comparison into ``out``, once per seed group; write three figures and ``summary.md``; return it.
+
+    The figures and the block table show the first group; the late-trial table every group,
+    and the held-out groups (all but group 0) pooled.
+    """
     unknown = [label for label in labels if label not in AGENTS]
     if unknown:
         raise ParameterError(f"labels={unknown[0]!r} is not allowed: expected some of {', '.join(AGENTS)}")
@@ -44,8 +50,9 @@ def reproduce(
         label: (base.replace(agent=AGENTS[label][0], params=AGENTS[label][1]), root / folder_name(label))
         for label in labels
     }
-    summaries = run_many(experiments, execution)
-    curves = {label: s["blocks"] for label, s in summaries.items()}
+    summaries = run_many(grouped(experiments, groups), execution)
+    first = {label_of(k): s for k, s in summaries.items() if k == label_of(k) or k.endswith(f"[group {groups[0]}]")}
+    curves = {label: s["blocks"] for label, s in first.items()}
     plot_curves(
         curves, "success", root / "figure3_success.png", "success rate (%)", "Figure 3: success rate", percent=True
     )
@@ -57,7 +64,7 @@ def reproduce(
         "Figure 4: normalized steps (1 = shortest path)",
     )
     plot_curves(curves, "nodes", root / "figure5_nodes.png", "nodes", "Figure 5: network size")
-    text = summary_markdown(summaries, base)
+    text = summary_markdown(summaries, first, base, groups)
     atomic_write_text(root / "summary.md", text)
     if execution.progress:
         print(f"wrote {root / 'summary.md'} and three figures", file=sys.stderr)
@@ -70,44 +77,42 @@ def _fmt(stat: dict, scale: float = 1.0, digits: int = 1) -> str:
     return f"{stat['mean'] * scale:.{digits}f} ± {stat['ci95'] * scale:.{digits}f}"
 
 
-def summary_markdown(summaries: dict[str, dict], base: ExperimentConfig) -> str:
-    """The block table, the late figures and the reaction times, as Markdown."""
-    labels = list(summaries)
-    blocks = summaries[labels[0]]["blocks"]
+def summary_markdown(
+    summaries: dict[str, dict], first: dict[str, dict], base: ExperimentConfig, groups: tuple[int, ...]
+) -> str:
+    """The block table (first group), the distribution over runs and groups, and the reaction times."""
+    labels = list(first)
+    blocks = first[labels[0]]["blocks"]
+    env = base.env
     lines = [
-        f"# Reproduction: {base.runs} runs x {base.trials} trials, {base.env.size}x{base.env.size} field, "
-        f"{base.env.n_mines} mines, {base.env.reward_scheme} reward, seed {base.seed}",
+        f"# Reproduction: {base.runs} runs x {base.trials} trials a seed group, {env.size}x{env.size} field, "
+        f"{env.n_mines} mines, {env.reward_scheme} reward, seed {base.seed}, seed groups {list(groups)}",
         "",
-        "Success rate per block (%), mean ± 95% interval over runs:",
+        f"Success rate per block (%), mean ± 95% interval over the runs of seed group {groups[0]}:",
         "",
         "| trials | " + " | ".join(labels) + " |",
         "|---" * (len(labels) + 1) + "|",
     ]
     for index, block in enumerate(blocks):
-        cells = [_fmt(summaries[label]["blocks"][index]["success"], 100) for label in labels]
+        cells = [_fmt(first[label]["blocks"][index]["success"], 100) for label in labels]
         lines.append(f"| {block['first_trial']}-{block['last_trial']} | " + " | ".join(cells) + " |")
-    late = summaries[labels[0]]["late_trials"]
+    late = first[labels[0]]["late_trials"]
     lines += [
         "",
-        f"Last {late} trials of each run:",
+        f"Each run's last {late} trials (late), the first trial at which it held 90% over {base.block} trials, "
+        f"and its greedy success on {base.evaluation_episodes} fresh fields after training:",
         "",
-        "| agent | success % | worst run % | runs >= 90% | normalized steps | nodes | agent us/cycle "
-        "| env+agent us/cycle |",
-        "|---|---|---|---|---|---|---|---|",
+        *table(summaries, groups),
     ]
-    for label in labels:
-        s = summaries[label]
-        lines.append(
-            f"| {label} | {_fmt(s['late']['success'], 100)} | {min(s['late_success_per_run']) * 100:.1f} | "
-            f"{s['runs_at_90']}/{len(s['late_success_per_run'])} | {_fmt(s['late']['normalized_steps'], 1, 3)} | "
-            f"{_fmt(s['late']['nodes'], 1, 0)} | {_fmt(s['late']['us_agent'], 1, 0)} | "
-            f"{_fmt(s['late']['us_cycle'], 1, 0)} |"
-        )
     da = [label for label in labels if label.startswith("DA")]
-    if da and "AE" in summaries:
-        ae = summaries["AE"]["late"]["us_agent"]["mean"]
-        lines += ["", "Reaction time (agent act + learn per step, last trials): paper 0.12 ms DA, 4-5 ms AE (2007)."]
+    if da and "AE" in first:
+        ae = first["AE"]["late"]["us_agent"]["mean"]
+        lines += [
+            "",
+            "Reaction time (agent act + learn per step, late trials; AE's look-ups share the state's part of the "
+            "choice across actions): the paper gives 0.12 ms for DA and 4-5 ms for AE on 2007 hardware.",
+        ]
         for label in da:
-            value = summaries[label]["late"]["us_agent"]["mean"]
-            lines.append(f"- {label}: {value:.0f} us; AE {ae:.0f} us; AE / {label} = {ae / value:.2f}")
+            value = first[label]["late"]["us_agent"]["mean"]
+            lines.append(f"- {label}: {value:.1f} us; AE {ae:.1f} us; AE / {label} = {ae / value:.1f}")
     return "\n".join(lines) + "\n"
