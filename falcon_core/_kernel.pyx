@@ -199,7 +199,8 @@ cdef class Kernel:
     cdef double rho[3]
     cdef double learning_rate, discount, initial_q, verify_margin, containment, q_floor, window_low, window_high
     cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window
-    cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, bounded, sarsa, terminal_direct
+    cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, sarsa, terminal_direct
+    cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
     cdef bint terminal_reward
     cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
     # the network (FusionART's arrays)
@@ -270,7 +271,7 @@ cdef class Kernel:
         self.perfect_mismatch = p["perfect_mismatch"]
         self.lookup_vigilance = p["lookup_vigilance"]
         self.learn_reward_choice = p["learn_reward_choice"]
-        self.bounded = p["bounded"]
+        self.bound = ("upper", "both", "none").index(p["bound"])
         self.sarsa = p["td_rule"] == "sarsa"
         self.terminal_direct = p["terminal"] == "direct"
         self.terminal_reward = p["terminal"] == "bootstrap"
@@ -788,8 +789,10 @@ cdef class Kernel:
                     return float("nan")
                 future = self.max_q(self.y1)
         td = reward + self.discount * future - q
-        if self.bounded:
+        if self.bound == 0 or (self.bound == 1 and td >= 0.0):
             q_new = q + self.learning_rate * td * (1.0 - q)
+        elif self.bound == 1:
+            q_new = q + self.learning_rate * td * q
         else:
             q_new = q + self.learning_rate * td
         q_new = _min(1.0, max(0.0, q_new))

@@ -13,7 +13,8 @@ from typing import Any
 from falcon_core.errors import ParameterError, check_choice, check_range
 
 TERMINALS = ("direct", "bootstrap", "absorbing")
-SWITCHES = ("bounded", "perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking")
+BOUNDS = ("upper", "both", "none")
+SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking")
 
 
 def _triple(name: str, value: object, low: float, high: float | None, low_open: bool = False) -> tuple:
@@ -40,14 +41,15 @@ class FalconParameters:
     discount: float = 0.9  # TD discount gamma, in [0, 1]
     initial_q: float = 0.5  # Q of a state-action pair nothing is known about, in [0, 1]
     td_rule: str = "q"  # "q" (Q-learning: max over next actions) or "sarsa" (the next action taken)
-    bounded: bool = True  # bounded update Q + a TD (1 - Q), else Q + a TD; both clipped to [0, 1]
+    bound: str = "upper"  # the Q update: "upper" Q + a TD (1 - Q) (the paper's bounded rule), "both" (that for
+    #   TD >= 0, Q + a TD Q for TD < 0: a high Q can fall), "none" Q + a TD; each clipped to [0, 1]
     terminal: str = "direct"  # at a terminal step: "direct" (Q := the reward), "bootstrap" (TD step with
     #   max Q(s') := the reward: 1 at a goal) or "absorbing" (TD step with max Q(s') := 0)
     learn_reward_choice: bool = True  # reward channel in the choice of the node to learn into
     lookup_vigilance: bool = True  # state and action vigilance in Q look-ups
     complement_state: Any = "all"  # raw state entries to complement-code: "all", "none" or indices
-    verify_margin: float | None = 0.25  # DA: reject a candidate whose proposed action's looked-up Q is below
-    #   its own Q minus this, >= 0; None: no verification
+    verify_margin: float | None = None  # DA: reject a candidate whose proposed action's looked-up Q is below
+    #   its own Q minus this, >= 0; None: no verification (the default: it aliases, see docs/method.md)
     verify_tracking: bool = True  # DA: a verification reset raises the state vigilance (match tracking)
     containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
     #   in [0, 1]; None: every node competes
@@ -76,6 +78,7 @@ class FalconParameters:
             )
         check_choice("td_rule", self.td_rule, ("q", "sarsa"))
         check_choice("terminal", self.terminal, TERMINALS)
+        check_choice("bound", self.bound, BOUNDS)
         for name in SWITCHES:
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -142,9 +145,22 @@ class FalconParameters:
 def upgrade_parameters(saved: dict) -> dict:
     """Parameters saved by version 0.1 in today's names (its two terminal settings became one)."""
     params = dict(saved)
+    if "bounded" in params:
+        params["bound"] = "upper" if params.pop("bounded") else "none"
     rule, value = params.pop("terminal_rule", None), params.pop("terminal_value", None)
     if rule is not None or value is not None:
         params["terminal"] = "direct" if rule == "direct" else ("absorbing" if value == "zero" else "bootstrap")
     for dead in ("selection_reward_vigilance", "q_readout"):
         params.pop(dead, None)
     return params
+
+
+def td_update(q: float, td: float, rate: float, bound: str) -> float:
+    """The new Q after a TD error ``td`` at learning rate ``rate`` under ``bound``, clipped to [0, 1]."""
+    if bound == "upper" or (bound == "both" and td >= 0.0):
+        q_new = q + rate * td * (1.0 - q)
+    elif bound == "both":
+        q_new = q + rate * td * q
+    else:
+        q_new = q + rate * td
+    return min(1.0, max(0.0, q_new))

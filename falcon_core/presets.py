@@ -1,7 +1,8 @@
 """Named parameter sets of TD-FALCON, each written as its differences from ``FalconParameters()``.
 
-- ``robust``: the defaults. Direct code access with verification, containment gating, a
-  resonance window and the direct terminal Q (what each does: ``FalconParameters``).
+- ``robust``: the defaults. Direct code access with a complement-coded state, containment
+  gating, a resonance window, reward vigilance 0.75 and the direct terminal Q (what each does:
+  ``FalconParameters``); chosen on seed group 0 of the minefield.
 - ``paper``: direct code access exactly as the IJCAI 2007 paper describes it, with its
   section-4 parameters. The paper complement-codes only the sonar part of its state; a caller
   that wants the same passes those indices as ``complement_state`` (nothing is complement-coded
@@ -23,7 +24,6 @@ _PAPER = {
     "rho": (0.25, 0.2, 0.5),
     "terminal": "bootstrap",
     "complement_state": "none",
-    "verify_margin": None,
     "containment": None,
     "q_window": None,
 }
@@ -41,7 +41,7 @@ PRESETS = MappingProxyType(
                 "lookup_vigilance": False,
             }
         ),
-        "continuous": MappingProxyType({"rho": (0.3, 0.95, 0.75), "terminal": "bootstrap", "verify_margin": None}),
+        "continuous": MappingProxyType({"rho": (0.3, 0.95, 0.75), "terminal": "bootstrap"}),
     }
 )
 

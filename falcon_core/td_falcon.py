@@ -16,7 +16,7 @@ from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
 from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
-from falcon_core.parameters import FalconParameters, upgrade_parameters
+from falcon_core.parameters import FalconParameters, td_update, upgrade_parameters
 from falcon_core.presets import default_preset, preset_values
 
 STATE, ACTION, REWARD = 0, 1, 2
@@ -200,8 +200,7 @@ class TDFalcon(DiscreteAgent):
             else:
                 future = self._max_q(y1, next_mask)
         td = reward + p.discount * future - q
-        q_new = q + p.learning_rate * td * (1.0 - q) if p.bounded else q + p.learning_rate * td
-        q_new = min(1.0, max(0.0, q_new))
+        q_new = td_update(q, td, p.learning_rate, p.bound)
         self._learn(x1, x2, q_new)
         return q_new
 

@@ -68,18 +68,22 @@ def _positive(text: str) -> int:
 
 
 def _groups(text: str) -> tuple[int, ...]:
-    """``N`` (groups 0 to N-1) or a comma-separated list of group numbers."""
+    """``N`` (groups 0 to N-1), or a list of groups and ranges such as ``1,2`` or ``3-3`` or ``1-3``."""
+    bad = f"{text!r} is not allowed: expected N (groups 0..N-1), or groups and ranges like 1,2 or 3-3"
+    if text.strip().isdigit():
+        if int(text) < 1:
+            raise argparse.ArgumentTypeError(bad)
+        return tuple(range(int(text)))
+    values: list[int] = []
     try:
-        values = tuple(int(v) for v in text.split(","))
+        for part in text.split(","):
+            low, _, high = part.partition("-")
+            values += range(int(low), int(high or low) + 1)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected N or a list like 1,2") from None
-    if len(values) == 1:
-        if values[0] < 1:
-            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected N >= 1 or a list like 1,2")
-        return tuple(range(values[0]))
-    if min(values) < 0 or len(set(values)) != len(values):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected distinct group numbers >= 0")
-    return values
+        raise argparse.ArgumentTypeError(bad) from None
+    if not values or min(values) < 0 or len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(bad)
+    return tuple(values)
 
 
 def _seed(text: str) -> int:
@@ -113,8 +117,8 @@ def _experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: 
         type=_groups,
         default=(0,),
         metavar="N|LIST",
-        help="seed groups to run: N (groups 0..N-1) or a list like 1,2; group 0 is for choosing parameters, "
-        "the others are held out (default 1: group 0)",
+        help="seed groups to run: N (groups 0..N-1), or groups and ranges like 1,2 or 3-3; group 0 is for "
+        "choosing parameters, the others are held out (default 1: group 0 alone)",
     )
     group.add_argument(
         "--evaluation-episodes",
@@ -241,9 +245,11 @@ def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, .
 
 def _cmd_reproduce(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.reproduce import AGENTS as LABELS
-    from physics_minefield.lab.studies.reproduce import reproduce
+    from physics_minefield.lab.studies.reproduce import BASELINE_LABELS, reproduce
 
     labels = _labels(args.agents, list(LABELS), "--agents")
+    if args.baselines:
+        labels += tuple(BASELINE_LABELS)
     config = build_config(args, REPRODUCE, study=True)
     print(reproduce(args.out, config, labels, groups=args.seed_groups, execution=_execution(args)))
 
@@ -335,6 +341,11 @@ def parser() -> argparse.ArgumentParser:
     _env_options(p)
     _run_options(p)
     p.add_argument("--agents", help="comma-separated labels (default: DA robust,DA paper,AE,BP)")
+    p.add_argument(
+        "--baselines",
+        action="store_true",
+        help="add PPO, DQN and MaskablePPO (the 'baselines' extra) and the scripted rule, on the same seeds",
+    )
 
     p = command("ablation", "the switches of direct code access one by one, on the same seeds", _cmd_ablation)
     _experiment_options(p, ABLATION, agent=False)

@@ -16,7 +16,8 @@ from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
 from falcon_core.presets import default_preset, preset_values
 
-AGENTS = ("da", "ae", "bp")
+AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
+BASELINES = ("ppo", "dqn", "maskable-ppo", "scripted")  # deep-RL baselines (the 'baselines' extra) and a rule
 MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
 #: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
 TASK_VALUES = {"paper": {"complement_state": MINEFIELD_SONAR}, "reference": {"complement_state": MINEFIELD_SONAR}}
@@ -110,7 +111,7 @@ class ExperimentConfig:
     params: Mapping[str, Any] = field(default_factory=dict)  # agent parameters (preset, rho, ...)
 
     def __post_init__(self) -> None:
-        check_choice("agent", self.agent, AGENTS)
+        check_choice("agent", self.agent, AGENTS + BASELINES)
         check_int("trials", self.trials, 1)
         check_int("runs", self.runs, 1)
         check_int("seed", self.seed, 0)
@@ -118,7 +119,7 @@ class ExperimentConfig:
         check_int("block", self.block, 1)
         check_int("evaluation_episodes", self.evaluation_episodes, 0)
         object.__setattr__(self, "params", dict(self.params))
-        if self.agent in ("ae", "bp") and self.env.steering:
+        if self.agent != "da" and self.env.steering:
             raise ParameterError(
                 f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
                 "moves; use controller='moves' or agent='da'"
@@ -175,6 +176,12 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> di
     implies on this task: the five sonar readings complement-coded, the bearing not.
     """
     values = dict(params)
+    if agent in BASELINES:
+        if values:
+            raise ParameterError(
+                f"params={values!r} is not allowed for agent={agent!r}: the baselines run with their default settings"
+            )
+        return {}
     if agent == "bp":
         known = {f.name for f in dataclasses.fields(BPParameters)}
         unknown = sorted(set(values) - known)

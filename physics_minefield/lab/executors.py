@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from falcon_core import ParameterError
+from physics_minefield.lab.baselines import TRAINERS
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.trials import run_trials
+from physics_minefield.lab.trials import run_seeds, run_trials
 
 
 @dataclass
@@ -37,7 +38,10 @@ def execute_run(config_dict: dict, run: int) -> RunResult:
     """Run ``run`` of a configuration given as a dict (the picklable entry point of every executor)."""
     config = ExperimentConfig.from_dict(config_dict)
     start = time.perf_counter()
-    records, agent = run_trials(config, run)
+    if config.agent in TRAINERS:
+        records, agent = TRAINERS[config.agent](config, run, run_seeds(config.seed, run, config.seed_group)[0])
+    else:
+        records, agent = run_trials(config, run)
     evaluation = None
     if config.evaluation_episodes:
         evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))

@@ -101,7 +101,7 @@ def test_bp_refuses_a_negative_action_and_a_nan_reward(backend):
     ("make", "name"),
     [
         (lambda: BPQLearner(3, 2, bounded="yes"), "bounded"),
-        (lambda: TDFalcon(3, n_actions=2, bounded=1), "bounded"),
+        (lambda: TDFalcon(3, n_actions=2, learn_reward_choice=1), "learn_reward_choice"),
         (lambda: TDFalcon(3, n_actions=2, perfect_mismatch=0.0), "perfect_mismatch"),
     ],
     ids=["bp-bounded-yes", "bounded-1", "perfect-mismatch-0.0"],
@@ -143,7 +143,7 @@ def test_every_preset_runs_on_a_three_value_state(preset):
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"selection": "enumerate", "preset": "robust"}, "verify_margin"),
+        ({"selection": "enumerate", "verify_margin": 0.25}, "verify_margin"),
         ({"selection": "enumerate", "containment": 0.9}, "containment"),
         ({"selection": "enumerate", "selection_q_floor": 0.2}, "selection_q_floor"),
         ({"preset": "paper", "verify_tracking": False}, "verify_tracking"),

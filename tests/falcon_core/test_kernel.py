@@ -53,11 +53,13 @@ LOCKSTEP = {
     "continuous": dict(preset="continuous", action_dim=1),
 }
 SWITCHES = {
-    "verify-exclude-floor": dict(preset="robust", verify_tracking=False, selection_q_floor=0.2),
-    "unbounded-no-lookup-vigilance": dict(preset="robust", bounded=False, lookup_vigilance=False),
-    "perfect-mismatch-absorbing": dict(preset="paper", perfect_mismatch=True, bounded=False, terminal="absorbing"),
+    "verify-exclude-floor": dict(preset="robust", verify_margin=0.25, verify_tracking=False, selection_q_floor=0.2),
+    "verify-reset": dict(preset="robust", verify_margin=0.25),
+    "unbounded-no-lookup-vigilance": dict(preset="robust", bound="none", lookup_vigilance=False),
+    "perfect-mismatch-absorbing": dict(preset="paper", perfect_mismatch=True, bound="none", terminal="absorbing"),
     "slow-learning-ae": dict(preset="reference", selection="enumerate", beta=(0.5, 1.0, 0.5), lookup_vigilance=True),
     "sarsa-free": dict(preset="paper", td_rule="sarsa"),
+    "bound-both": dict(preset="robust", bound="both"),
 }
 
 

@@ -243,8 +243,22 @@ def test_terminal_convention_lifts_q_on_success():
     assert direct.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == 1.0
 
 
+@pytest.mark.parametrize("bound", ["upper", "both", "none"])
+def test_which_bound_lets_a_q_of_one_fall(bound):
+    """Q = 1 is a fixed point of the paper's bounded rule: Q + a TD (1 - Q) = 1 whatever TD is."""
+    agent = TDFalcon(2, n_actions=2, preset="paper", complement_state="all", bound=bound, rho=(0.9, 0.2, 0.0))
+    s = np.array([0.1, 0.2])
+    agent.learn(s, 0, 1.0, s, True)
+    w1, w2 = np.array(agent.art.weights(0)), np.array(agent.art.weights(1))
+    agent.art.set_weights([w1, w2, np.array([[1.0, 0.0], [1.0, 1.0]])])  # the node now reads Q = 1
+    # the next state is unknown (Q 0.5): TD = 0 + 0.9 * 0.5 - 1 = -0.55
+    q = agent.learn(s, 0, 0.0, np.array([0.9, 0.9]), False)
+    falls_to = 1.0 + 0.5 * (0.9 * 0.5 - 1.0)  # both: Q + a TD Q; none: Q + a TD (equal at Q = 1)
+    assert q == pytest.approx(1.0 if bound == "upper" else falls_to)
+
+
 def test_unbounded_rule():
-    agent = TDFalcon(2, n_actions=2, preset="paper", bounded=False, terminal="absorbing", complement_state="all")
+    agent = TDFalcon(2, n_actions=2, preset="paper", bound="none", terminal="absorbing", complement_state="all")
     assert agent.learn([0.1, 0.2], 0, 1.0, [0.1, 0.2], True) == pytest.approx(0.75)
 
 
@@ -258,7 +272,7 @@ def test_paper_preset_is_exactly_spec_section_2():
     assert p.complement_state == "none"  # the caller names the entries: on the minefield, the five sonar readings
     assert p.verify_margin is None and p.containment is None and p.q_window is None and p.selection_q_floor is None
     assert not p.perfect_mismatch
-    assert p.td_rule == "q" and p.bounded and p.terminal == "bootstrap"
+    assert p.td_rule == "q" and p.bound == "upper" and p.terminal == "bootstrap"
     assert p.learn_reward_choice and p.lookup_vigilance
     assert TDFalcon(13, n_actions=5, preset="paper", complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
 
@@ -266,13 +280,13 @@ def test_paper_preset_is_exactly_spec_section_2():
 def test_default_presets():
     assert TDFalcon(13, n_actions=5).preset == "robust"
     assert TDFalcon(13, n_actions=5, selection="enumerate").preset == "reference"
-    assert FalconParameters.build(dict(PRESETS["robust"]), {}).verify_margin == 0.25
+    assert FalconParameters.build(dict(PRESETS["robust"]), {}).containment == 0.95
     assert TDFalcon(13, n_actions=5).params == FalconParameters()  # the defaults are what TDFalcon() runs
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_presets_round_trip_through_save_and_load(tmp_path, preset):
-    agent = TDFalcon(13, n_actions=5, preset=preset, verify_margin=0.1 if preset != "robust" else 0.25)
+    agent = TDFalcon(13, n_actions=5, preset=preset, verify_margin=0.1)
     agent.save(tmp_path / "p.npz")
     twin = TDFalcon.load(tmp_path / "p.npz")
     assert twin.preset == preset and twin.params == agent.params

@@ -13,35 +13,36 @@ from physics_minefield.lab.storage import atomic_write_text
 from physics_minefield.lab.studies.reproduce import folder_name
 from render.plots import plot_curves
 
-#: label -> DA parameters; every variant starts from the paper preset
+#: label -> DA parameters: from the paper's method, one switch at a time, to the default and around it
 VARIANTS = {
     "paper": {"preset": "paper"},
-    "+complement bearing": {"preset": "paper", "complement_state": "all"},
-    "+verify d=0": {"preset": "paper", "verify_margin": 0.0},
-    "+containment 0.95": {"preset": "paper", "containment": 0.95},
-    "+window": {"preset": "paper", "q_window": (-0.10, 0.20)},
-    "+direct terminal Q": {"preset": "paper", "terminal": "direct"},
-    "+complement +verify d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
-    "+complement +verify +containment, rho3 0.75": {
+    "paper + complement-coded bearing": {"preset": "paper", "complement_state": "all"},
+    "paper + verification d=0": {"preset": "paper", "verify_margin": 0.0},
+    "paper + containment 0.95": {"preset": "paper", "containment": 0.95},
+    "paper + resonance window": {"preset": "paper", "q_window": (-0.10, 0.20)},
+    "paper + direct terminal Q": {"preset": "paper", "terminal": "direct"},
+    "paper + complement + verification d=0": {"preset": "paper", "complement_state": "all", "verify_margin": 0.0},
+    "paper + complement + verification + containment, rho3 0.75": {
         "preset": "paper",
         "complement_state": "all",
         "verify_margin": 0.25,
         "containment": 0.95,
         "rho": (0.25, 0.2, 0.75),
     },
-    "SPEC 5 best (robust, bootstrapped terminal)": {"preset": "robust", "terminal": "bootstrap"},
-    "SPEC 5 best, look-ups without vigilance": {
+    "v0.1 robust, bootstrapped terminal step": {"preset": "robust", "verify_margin": 0.25, "terminal": "bootstrap"},
+    "v0.1 robust (default + verification d=0.25)": {"preset": "robust", "verify_margin": 0.25},
+    "v0.1 robust, verification without match tracking": {
         "preset": "robust",
-        "terminal": "bootstrap",
-        "lookup_vigilance": False,
-    },
-    "SPEC 5 best, verification without match tracking": {
-        "preset": "robust",
-        "terminal": "bootstrap",
+        "verify_margin": 0.25,
         "verify_tracking": False,
     },
-    "SPEC 5 best + Q floor 0.2": {"preset": "robust", "terminal": "bootstrap", "selection_q_floor": 0.2},
-    "robust (SPEC 5 best + direct terminal Q)": {"preset": "robust"},
+    "default (robust: no verification)": {"preset": "robust"},
+    "default + unbounded update": {"preset": "robust", "bound": "none"},
+    "default + two-sided bound": {"preset": "robust", "bound": "both"},
+    "default + selection Q floor 0.3": {"preset": "robust", "selection_q_floor": 0.3},
+    "default with the bootstrapped terminal step": {"preset": "robust", "terminal": "bootstrap"},
+    "default without containment": {"preset": "robust", "containment": None},
+    "default without the resonance window": {"preset": "robust", "q_window": None},
 }
 
 

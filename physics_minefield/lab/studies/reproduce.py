@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from falcon_core import ParameterError
+from physics_minefield.lab.baselines import DEEP, require_baselines
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.report import grouped, label_of, table
@@ -22,6 +23,8 @@ AGENTS = {
     "AE": ("ae", {}),
     "BP": ("bp", {}),
 }
+#: label -> agent of the modern baselines (``--baselines``)
+BASELINE_LABELS = {"PPO": "ppo", "DQN": "dqn", "MaskablePPO": "maskable-ppo", "scripted rule": "scripted"}
 
 
 def folder_name(label: str) -> str:
@@ -42,12 +45,15 @@ def reproduce(
     The figures and the block table show the first group; the late-trial table every group,
     and the held-out groups (all but group 0) pooled.
     """
-    unknown = [label for label in labels if label not in AGENTS]
+    known = {**AGENTS, **{label: (agent, {}) for label, agent in BASELINE_LABELS.items()}}
+    unknown = [label for label in labels if label not in known]
     if unknown:
-        raise ParameterError(f"labels={unknown[0]!r} is not allowed: expected some of {', '.join(AGENTS)}")
+        raise ParameterError(f"labels={unknown[0]!r} is not allowed: expected some of {', '.join(known)}")
+    if any(known[label][0] in DEEP for label in labels):
+        require_baselines()
     root = Path(out)
     experiments = {
-        label: (base.replace(agent=AGENTS[label][0], params=AGENTS[label][1]), root / folder_name(label))
+        label: (base.replace(agent=known[label][0], params=known[label][1]), root / folder_name(label))
         for label in labels
     }
     summaries = run_many(grouped(experiments, groups), execution)

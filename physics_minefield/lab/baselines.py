@@ -1,0 +1,226 @@
+"""Modern baselines beside the ART agents: PPO, DQN and MaskablePPO (Stable-Baselines3), and a scripted rule.
+
+The deep-RL agents train with their libraries' own loops on ``Minefield-v0`` (the
+``baselines`` extra: stable-baselines3 and sb3-contrib on a CPU build of torch). A callback
+records every finished episode as a trial, in the same columns as the ART agents' trials,
+and stops training after the same number of episodes. The scripted rule learns nothing: it
+follows the bearing, skips masked moves and never moves toward a sonar reading of 1, an
+upper reference for what the sensors allow.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from falcon_core import Decision, EpsilonSchedule, ParameterError
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.factories import make_env
+
+DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO"}
+INSTALL = (
+    "the deep-RL baselines need the 'baselines' extra: install a CPU build of torch first (the CPU command of "
+    "pytorch.org's install selector), then pip install '.[baselines]'"
+)
+
+
+def require_baselines() -> None:
+    """Refuse with the install instructions when stable-baselines3 or sb3-contrib is missing."""
+    try:
+        import sb3_contrib  # noqa: F401
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        raise ParameterError(INSTALL) from None
+
+
+class TimedEnv(gym.Wrapper):
+    """Counts the wall time spent inside the environment's step, to tell the agent's share of a training step."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.env_ns = 0
+
+    def step(self, action: object) -> tuple:
+        t0 = time.perf_counter_ns()
+        out = self.env.step(action)
+        self.env_ns += time.perf_counter_ns() - t0
+        return out
+
+    def action_masks(self) -> np.ndarray:
+        """The wrapped environment's mask (sb3-contrib looks this method up on the outermost wrapper)."""
+        return self.env.unwrapped.action_masks()
+
+
+def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int) -> object:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EpisodeRecorder(BaseCallback):
+        """One trial record per finished episode; stops the library's training loop at the episode budget."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.records: list[dict] = []
+            self._start = time.perf_counter_ns()
+            self._env_ns = 0
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"]):
+                if not done:
+                    continue
+                now = time.perf_counter_ns()
+                steps = max(int(info["steps"]), 1)
+                cycle_ns = now - self._start
+                env_ns = timed.env_ns - self._env_ns
+                self._start, self._env_ns = now, timed.env_ns
+                epsilon = float(getattr(self.model, "exploration_rate", 0.0))
+                self.records.append(
+                    {
+                        "run": run,
+                        "trial": len(self.records) + 1,
+                        "outcome": info["outcome"],
+                        "steps": int(info["steps"]),
+                        "shortest_distance": info["shortest_distance"],
+                        "nodes": parameters,
+                        "epsilon": round(epsilon, 6),
+                        "us_cycle": round(cycle_ns / 1000 / steps, 3),
+                        "us_agent": round((cycle_ns - env_ns) / 1000 / steps, 3),
+                    }
+                )
+            return len(self.records) < episodes
+
+    return EpisodeRecorder()
+
+
+class PolicyAgent:
+    """A trained Stable-Baselines3 model behind the verbs the lab's evaluation and recording use."""
+
+    def __init__(self, model: object, masked: bool, state_dim: int) -> None:
+        self.model = model
+        self.masked = masked
+        self.state_dim = state_dim
+        self.rng = np.random.default_rng(0)  # unused by the policy; kept so an evaluation can restore it
+        self.exploration = EpsilonSchedule(0.0, 0.0, 0.0)
+        self.backend = "stable-baselines3"
+        self.last_decision = Decision(None, None, False)
+        self.n_nodes = sum(int(p.numel()) for p in model.policy.parameters())  # trainable parameters
+
+    @property
+    def epsilon(self) -> float:
+        return 0.0
+
+    def act(self, state: object, mask: object = None, explore: bool = False) -> int:
+        """The policy's deterministic action (the mask is passed to MaskablePPO only)."""
+        if self.masked:
+            action, _ = self.model.predict(state, deterministic=not explore, action_masks=mask)
+        else:
+            action, _ = self.model.predict(state, deterministic=not explore)
+        return int(action)
+
+    def save(self, path: object) -> None:
+        """Save the policy's weights as a ``.npz`` (arrays and a JSON header, no pickle)."""
+        from falcon_core.io import save_archive
+
+        arrays = {
+            name.replace(".", "/"): t.detach().cpu().numpy() for name, t in self.model.policy.state_dict().items()
+        }
+        save_archive(path, {"class": type(self.model).__name__, "state_dim": self.state_dim}, arrays)
+
+
+def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], PolicyAgent]:
+    """Train PPO, DQN or MaskablePPO (default settings) for ``config.trials`` episodes; the records and the policy."""
+    require_baselines()
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import DQN, PPO
+
+    algorithm = {"ppo": PPO, "dqn": DQN, "maskable-ppo": MaskablePPO}[config.agent]
+    timed = TimedEnv(make_env(config))
+    model = algorithm("MlpPolicy", timed, seed=env_seed, verbose=0, device="cpu")
+    agent = PolicyAgent(model, config.agent == "maskable-ppo", int(timed.observation_space.shape[0]))
+    recorder = _episode_recorder(config.trials, run, timed, agent.n_nodes)
+    model.learn(total_timesteps=config.trials * config.env.max_steps, callback=recorder)
+    return recorder.records, agent
+
+
+class ScriptedAgent:
+    """Follow the bearing, skip masked moves, never move toward a sonar reading of 1 (nothing is learned)."""
+
+    #: moves (0..4 = turn -90, -45, 0, +45, +90) by preference for each relative bearing octant 0..7
+    PREFERENCE = {
+        b: sorted(range(5), key=lambda m, b=b: (min((m - 2 - b) % 8, (b - m + 2) % 8), abs(m - 2))) for b in range(8)
+    }
+
+    def __init__(self, state_dim: int) -> None:
+        self.state_dim = state_dim
+        self.rng = np.random.default_rng(0)
+        self.exploration = EpsilonSchedule(0.0, 0.0, 0.0)
+        self.backend = "rule"
+        self.last_decision = Decision(None, None, False)
+        self.n_nodes = 0
+
+    @property
+    def epsilon(self) -> float:
+        return 0.0
+
+    def act(self, state: object, mask: object = None, explore: bool = False) -> int:
+        obs = np.asarray(state)
+        valid = np.ones(5, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        bearing = int(np.argmax(obs[5:13])) if obs[5:13].any() else 0
+        ranked = self.PREFERENCE[bearing]
+        for move in ranked:
+            if valid[move] and obs[move] < 1.0:
+                return move
+        return next((m for m in ranked if valid[m]), ranked[0])
+
+    def learn(self, *transition: object, **named: object) -> float:
+        return 0.0
+
+    def save(self, path: object) -> None:
+        from falcon_core.io import save_archive
+
+        save_archive(path, {"class": "ScriptedAgent", "state_dim": self.state_dim}, {})
+
+
+def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], ScriptedAgent]:
+    """The scripted rule on the run's fields (the same fields the learning agents train on)."""
+    env = make_env(config)
+    agent = ScriptedAgent(int(env.observation_space.shape[0]))
+    records = []
+    clock = time.perf_counter_ns
+    obs, info = env.reset(seed=env_seed)
+    for trial in range(config.trials):
+        if trial:
+            obs, info = env.reset()
+        agent_ns = cycle_ns = 0
+        while True:
+            t0 = clock()
+            action = agent.act(obs, info["action_mask"])
+            t1 = clock()
+            obs, _, terminated, truncated, info = env.step(action)
+            agent_ns += t1 - t0
+            cycle_ns += clock() - t0
+            if terminated or truncated:
+                break
+        steps = max(int(info["steps"]), 1)
+        records.append(
+            {
+                "run": run,
+                "trial": trial + 1,
+                "outcome": info["outcome"],
+                "steps": int(info["steps"]),
+                "shortest_distance": info["shortest_distance"],
+                "nodes": 0,
+                "epsilon": 0.0,
+                "us_cycle": round(cycle_ns / 1000 / steps, 3),
+                "us_agent": round(agent_ns / 1000 / steps, 3),
+            }
+        )
+    return records, agent
+
+
+TRAINERS: dict[str, Callable[[ExperimentConfig, int, int], tuple[list[dict], object]]] = {
+    **dict.fromkeys(DEEP, train_deep),
+    "scripted": play_scripted,
+}
