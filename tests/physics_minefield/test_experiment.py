@@ -141,7 +141,7 @@ def test_process_pool_and_dask_equal_serial(tmp_path):
 @pytest.mark.parametrize(
     ("data", "message"),
     [
-        ({"agent": "dqn"}, "agent"),
+        ({"agent": "a2c"}, "agent"),
         ({"trials": 0}, "trials"),
         ({"triasl": 5}, "unknown configuration key"),
         ({"env": {"mine": 3}}, "unknown env key"),
