@@ -15,6 +15,7 @@ from falcon_core.fusion_art import Channel, FusionART
 from falcon_core.io import AgentFileError, load_archive
 from falcon_core.parameters import FalconParameters
 from falcon_core.presets import PRESETS
+from falcon_core.rules import Rule, load_rules
 from falcon_core.td_falcon import TDFalcon
 
 try:
@@ -34,10 +35,12 @@ __all__ = [
     "FalconParameters",
     "FusionART",
     "PRESETS",
+    "Rule",
     "ParameterError",
     "TDFalcon",
     "backend",
     "load_agent",
+    "load_rules",
 ]
 
 

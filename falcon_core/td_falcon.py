@@ -8,6 +8,7 @@ one vectorised pass). DA works with discrete actions and with continuous action 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from falcon_core.fusion_art import Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
 from falcon_core.parameters import FalconParameters, td_update, upgrade_parameters
 from falcon_core.presets import default_preset, preset_values
+from falcon_core.rules import Rule, check_rule, node_rules, rule_weights
 
 STATE, ACTION, REWARD = 0, 1, 2
 _GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest reward
@@ -103,6 +105,7 @@ class TDFalcon(DiscreteAgent):
             )
         self._kernel = None
         self._kernel_version = -1
+        self._wins: list[int] = []  # greedy decisions each committed node has won
         if self.backend == "compiled":
             self._kernel = new_kernel(
                 "Kernel",
@@ -140,7 +143,16 @@ class TDFalcon(DiscreteAgent):
         ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited.
         """
         if self._kernel is not None:
-            return self._act_compiled(state, mask, explore)
+            action = self._act_compiled(state, mask, explore)
+            node = self._kernel.last_node
+        else:
+            action = self._act_numpy(state, mask, explore)
+            node = self._decision.node
+        if node is not None and node >= 0:
+            self._wins[node] += 1
+        return action
+
+    def _act_numpy(self, state: object, mask: object, explore: bool) -> int | np.ndarray:
         x1 = self._code_state(state, "state")
         if self.continuous:
             if explore and self.rng.random() < self.exploration.value:
@@ -177,7 +189,23 @@ class TDFalcon(DiscreteAgent):
         SARSA needs ``next_action``.
         """
         if self._kernel is not None:
-            return self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
+            q_new = self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
+        else:
+            q_new = self._learn_numpy(state, action, reward, next_state, done, next_mask, next_action)
+        if len(self._wins) < self.art.n_nodes:
+            self._wins.append(0)
+        return q_new
+
+    def _learn_numpy(
+        self,
+        state: object,
+        action: object,
+        reward: float,
+        next_state: object,
+        done: bool,
+        next_mask: object,
+        next_action: object,
+    ) -> float:
         p = self.params
         x1 = self._code_state(state, "state")
         x2 = self._code_action(action)
@@ -213,6 +241,52 @@ class TDFalcon(DiscreteAgent):
                 q = self._kernel.q_value(self._checked_state(state, "state"), self._checked_action(action))
             return q
         return self._q_coded(self._code_state(state, "state"), self._code_action(action))
+
+    # ----------------------------------------------------------------- knowledge in and out
+    @property
+    def wins(self) -> np.ndarray:
+        """How many greedy decisions each committed node has won (saved with the agent)."""
+        return np.array(self._wins, dtype=np.int64)
+
+    def rules(
+        self,
+        feature_names: Sequence[str] = (),
+        action_names: Sequence[str] = (),
+        feature_ranges: Sequence[tuple[float, float]] = (),
+    ) -> list[Rule]:
+        """One IF-THEN rule per committed node, in node order (``str(rule)`` is its one-line text).
+
+        ``feature_names`` name the raw state values (``group=value`` for one-hot categories);
+        ``action_names`` the discrete actions or the continuous action dimensions;
+        ``feature_ranges`` the values each feature can take (bounds beyond them are not written).
+        """
+        if feature_names and len(feature_names) != self.state_dim:
+            raise fail("feature_names", list(feature_names), f"{self.state_dim} names, one per state value")
+        width = self.action_dim if self.continuous else self.n_actions
+        if action_names and len(action_names) != width:
+            raise fail("action_names", list(action_names), f"{width} names")
+        weights = [self.art.weights(k) for k in range(3)]
+        complement = self.art.channels[STATE].indices
+        return node_rules(
+            weights, self.state_dim, complement, self.action_dim, self.wins, feature_names, action_names, feature_ranges
+        )
+
+    def insert_rules(self, rules: Sequence[Rule]) -> None:
+        """Commit one node per rule (state box, action, Q), after the nodes already there.
+
+        Every rule is checked first, so a bad one leaves the network as it was. The agent then
+        learns on as usual, refining the inserted nodes and adding its own.
+        """
+        complement = self.art.channels[STATE].indices
+        for index, rule in enumerate(rules, start=1):
+            if self.continuous != isinstance(rule.action, tuple):
+                raise ParameterError(f"rule {index}: its action does not fit this agent's action channel")
+            check_rule(rule, index, self.state_dim, complement, None if self.continuous else self.n_actions)
+        rows = [rule_weights(r, self.state_dim, complement, self.n_actions, self.action_dim) for r in rules]
+        old = [np.array(self.art.weights(k)) for k in range(3)]
+        new = [np.vstack([old[k][:-1], *[row[k][None, :] for row in rows], old[k][-1:]]) for k in range(3)]
+        self.art.set_weights(new)
+        self._wins += [0] * len(rows)
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
@@ -465,6 +539,7 @@ class TDFalcon(DiscreteAgent):
             "trial": self.exploration.trial,
         }
         arrays = {f"w{k}": np.array(self.art.weights(k)) for k in range(3)}
+        arrays["wins"] = np.array(self._wins, dtype=np.int64)
         save_archive(path, header, arrays)
 
     @classmethod
@@ -491,6 +566,8 @@ class TDFalcon(DiscreteAgent):
             **params,
         )
         agent.art.set_weights([arrays[f"w{k}"] for k in range(3)])
+        wins = arrays.get("wins", np.zeros(agent.art.n_nodes, dtype=np.int64))  # version 0.1 kept no counts
+        agent._wins = [int(v) for v in wins]
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
         return agent

@@ -71,6 +71,53 @@ def plot_bands(
     _save(figure, path)
 
 
+def plot_boxes(
+    panels: Mapping[str, Sequence[tuple[str, Sequence[tuple[float, float]], str]]],
+    columns: Sequence[str],
+    path: str | os.PathLike,
+    title: str = "",
+) -> None:
+    """Draw interval boxes in a grid of panels: per panel, rows ``(label, intervals, group)``.
+
+    Each row shows one interval per column as a bar (the part of [0, 1] it allows); rows of
+    the same ``group`` share a colour. Meant for rule boxes: a panel per condition, a row per rule.
+    """
+    names = list(panels)
+    cols = 4 if len(names) > 4 else len(names)
+    rows = -(-len(names) // cols)
+    longest = max((len(r) for r in panels.values()), default=1)
+    figure = Figure(figsize=(4.2 * cols, 0.9 + 0.32 * max(longest, 3) * rows), dpi=110)
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(rows, cols, squeeze=False)
+    groups = sorted({g for rows_ in panels.values() for _, _, g in rows_})
+    colour = {g: COLOURS[i % len(COLOURS)] for i, g in enumerate(groups)}
+    for ax, name in zip(axes.flat, names):
+        entries = panels[name]
+        for row, (label, intervals, group) in enumerate(entries):
+            y = len(entries) - 1 - row
+            for column, (low, high) in enumerate(intervals):
+                ax.broken_barh(
+                    [(column + 0.1 + 0.8 * low, max(0.8 * (high - low), 0.02))],
+                    (y - 0.3, 0.6),
+                    color=colour[group],
+                    alpha=0.85,
+                )
+            ax.text(len(columns) + 0.05, y, label, va="center", fontsize=7)
+        ax.set_xlim(0, len(columns) + 2.6)
+        ax.set_ylim(-0.7, max(len(entries), 1) - 0.3)
+        ax.set_xticks([c + 0.5 for c in range(len(columns))], columns, fontsize=6, rotation=30)
+        ax.set_yticks([])
+        for c in range(len(columns) + 1):
+            ax.axvline(c, color="#dddddd", linewidth=0.5)
+        ax.set_title(name, fontsize=9)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.set_visible(False)
+    if title:
+        figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
+    _save(figure, path)
+
+
 def _save(figure: Figure, path: str | os.PathLike) -> None:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from falcon_core import AgentFileError, ParameterError
 from physics_minefield.errors import MinefieldError
-from physics_minefield.lab.config import AGENTS, ENVS, ExperimentConfig, load_toml
+from physics_minefield.lab.config import AGENTS, BASELINES, ENVS, ExperimentConfig, load_toml
 from physics_minefield.lab.executors import Execution, StopRequested
 from render.errors import RenderError
 
@@ -107,7 +107,11 @@ class OneLineParser(argparse.ArgumentParser):
 def _experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: bool) -> None:
     group = parser.add_argument_group("experiment (values given here override --config)")
     if agent:
-        group.add_argument("--agent", choices=AGENTS, help=f"da, ae or bp (default {defaults['agent']})")
+        group.add_argument(
+            "--agent",
+            choices=AGENTS + BASELINES,
+            help=f"da, ae or bp; or a baseline: ppo, dqn, maskable-ppo, scripted (default {defaults['agent']})",
+        )
     group.add_argument("--trials", type=_positive, help=f"trials a run (default {defaults['trials']})")
     group.add_argument("--runs", type=_positive, help=f"independent runs (default {defaults['runs']})")
     group.add_argument("--seed", type=_seed, help="base seed; run r draws its seeds from (seed, r) (default 0)")
@@ -204,6 +208,11 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
             params[key] = getattr(args, key)
     params.update(dict(getattr(args, "param", []) or []))
     data["params"] = params
+    if getattr(args, "rules", None):
+        loaded = load_toml(args.rules, "--rules")
+        if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
+            raise ParameterError(f"--rules {args.rules}: expected [[rule]] tables only")
+        data["rules"] = loaded["rule"]
     return ExperimentConfig.from_dict(data)
 
 
@@ -309,6 +318,30 @@ def _cmd_video(args: argparse.Namespace) -> None:
     print(f"wrote {info['path']}: {info['frames']} frames, outcomes {', '.join(info['outcomes'])}")
 
 
+def _cmd_rules_study(args: argparse.Namespace) -> None:
+    from physics_minefield.lab.studies.rules import rules_study
+
+    config = build_config(args, REPRODUCE, study=True)
+    rules = config.rules
+    config = config.replace(rules=())
+    print(
+        rules_study(
+            args.out,
+            config,
+            rules,
+            start_epsilon=args.start_epsilon,
+            groups=args.seed_groups,
+            execution=_execution(args),
+        )
+    )
+
+
+def _cmd_explain(args: argparse.Namespace) -> None:
+    from physics_minefield.lab.explain import explain
+
+    print(explain(args.agent_file, args.out, build_config(args, TRAIN)))
+
+
 def _cmd_snapshot(args: argparse.Namespace) -> None:
     from physics_minefield.lab.factories import make_env
     from physics_minefield.lab.recording import snapshot
@@ -334,6 +367,7 @@ def parser() -> argparse.ArgumentParser:
     _experiment_options(p, TRAIN, agent=True)
     _env_options(p)
     _agent_options(p)
+    p.add_argument("--rules", metavar="FILE", help="start TD-FALCON from the [[rule]] tables of a TOML file")
     _run_options(p)
 
     p = command("reproduce", "DA (robust and paper), AE and BP side by side: the paper's figures 3-5", _cmd_reproduce)
@@ -387,6 +421,27 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     _env_options(p)
     _agent_options(p)
+
+    p = command(
+        "rules-study", "the default DA with and without a rules file, and the rules round trip", _cmd_rules_study
+    )
+    _experiment_options(p, REPRODUCE, agent=False)
+    _env_options(p)
+    _run_options(p)
+    p.add_argument("--rules", required=True, metavar="FILE", help="the [[rule]] tables to start from")
+    p.add_argument(
+        "--start-epsilon",
+        type=float,
+        default=0.1,
+        help="the first exploration rate of the arms that start from rules (default 0.1)",
+    )
+
+    p = command(
+        "explain", "read a saved TD-FALCON agent as rules: rules.md, rules.png, the ten most used", _cmd_explain
+    )
+    p.add_argument("agent_file", metavar="AGENT.npz", help="a saved TD-FALCON agent")
+    p.add_argument("--out", default="explain", help="output folder (default explain)")
+    _env_options(p, fields=False)
 
     p = command("snapshot", "draw a freshly drawn field to a PNG", _cmd_snapshot)
     p.add_argument("--out", required=True, help="FILE.png (its folder must exist)")

@@ -109,6 +109,7 @@ class ExperimentConfig:
     evaluation_episodes: int = 500  # greedy episodes on fresh fields after training, >= 0 (0: none)
     env: EnvConfig = field(default_factory=EnvConfig)
     params: Mapping[str, Any] = field(default_factory=dict)  # agent parameters (preset, rho, ...)
+    rules: tuple = ()  # TD-FALCON starts from these rules: [[rule]] tables (if, then, q) as in a rules file
 
     def __post_init__(self) -> None:
         check_choice("agent", self.agent, AGENTS + BASELINES)
@@ -125,6 +126,19 @@ class ExperimentConfig:
                 "moves; use controller='moves' or agent='da'"
             )
         resolved_params(self.agent, self.params, self.env)
+        object.__setattr__(self, "rules", tuple(dict(r) if isinstance(r, Mapping) else r for r in self.rules))
+        if self.rules:
+            if self.agent not in ("da", "ae"):
+                raise ParameterError(f"rules are not allowed for agent={self.agent!r}: only TD-FALCON takes rules")
+            self.parsed_rules()
+
+    def parsed_rules(self) -> list:
+        """The rules, checked against this configuration's environment (its feature and move names)."""
+        from falcon_core.rules import parse_rules
+        from physics_minefield.lab.names import action_names, feature_names
+
+        env = environment_class(self.env.kind)(**self.env.arguments())
+        return parse_rules({"rule": list(self.rules)}, feature_names(env), action_names(env))
 
     def to_dict(self) -> dict:
         """Plain JSON-ready form (the one written to config.json)."""
@@ -139,6 +153,7 @@ class ExperimentConfig:
             "env": dataclasses.asdict(self.env),
             "params": {k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()},
             "resolved_params": resolved_params(self.agent, self.params, self.env),
+            "rules": [dict(r) for r in self.rules],
         }
 
     @classmethod
@@ -200,12 +215,12 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> di
     return {"preset": preset, **resolved.to_dict()}
 
 
-def load_toml(path: str | Path) -> dict:
-    """Read an experiment configuration from a TOML file (same keys as config.json)."""
+def load_toml(path: str | Path, option: str = "--config") -> dict:
+    """Read a TOML file (an experiment configuration has the keys of config.json)."""
     try:
         with open(path, "rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError:
-        raise ParameterError(f"--config {path}: no such file") from None
+        raise ParameterError(f"{option} {path}: no such file") from None
     except tomllib.TOMLDecodeError as error:
-        raise ParameterError(f"--config {path}: not valid TOML ({error})") from None
+        raise ParameterError(f"{option} {path}: not valid TOML ({error})") from None

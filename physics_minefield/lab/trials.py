@@ -38,7 +38,10 @@ def run_trials(
     """Train one agent for ``config.trials`` trials and return the per-trial records and the agent."""
     env_seed, agent_seed = run_seeds(config.seed, run, config.seed_group)
     env = make_env(config)
-    agent = agent if agent is not None else make_agent(config, agent_seed, env)
+    if agent is None:
+        agent = make_agent(config, agent_seed, env)
+        if config.rules:
+            agent.insert_rules(config.parsed_rules())
     clock = time.perf_counter_ns
     records = []
     sarsa = getattr(getattr(agent, "params", None), "td_rule", "q") == "sarsa"

@@ -262,3 +262,75 @@ def test_config_json_records_the_paper_layout_and_versions(tmp_path):
     assert saved["config"]["resolved_params"]["complement_state"] == [0, 1, 2, 3, 4]
     assert saved["versions"]["numpy"] == np.__version__
     assert os.path.exists(tmp_path / "agent-run0.npz")
+
+
+RULES = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"
+
+
+def test_train_from_the_shipped_rules_and_explain_the_agent(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert (
+        run_main(
+            [
+                "train",
+                "--rules",
+                str(RULES),
+                "--trials",
+                "20",
+                "--evaluation-episodes",
+                "5",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    saved = json.loads((out / "config.json").read_text())["config"]
+    assert len(saved["rules"]) == 9
+    agent = TDFalcon.load(out / "agent-run0.npz")
+    assert agent.n_nodes >= 9
+    capsys.readouterr()
+    assert run_main(["explain", str(out / "agent-run0.npz"), "--out", str(tmp_path / "explained")]) == 0
+    printed = capsys.readouterr().out
+    assert "most used" in printed and "THEN" in printed
+    table = (tmp_path / "explained" / "rules.md").read_text().splitlines()
+    assert sum(line.startswith("| ") and "IF" in line for line in table) == agent.n_nodes
+    assert (tmp_path / "explained" / "rules.png").stat().st_size > 1000
+
+
+def test_a_rules_file_with_a_bad_rule_is_refused_before_anything_is_written(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(RULES.read_text() + '\n[[rule]]\nif = { "sonar[nowhere]" = [0.0, 1.0] }\nthen = "forward"\n')
+    out = tmp_path / "run"
+    assert run_main(["train", "--rules", str(bad), "--trials", "5", "--out", str(out), "--quiet"]) == 2
+    assert "rule 10: unknown feature 'sonar[nowhere]'" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_the_rules_study_runs_its_arms_and_the_round_trip(tmp_path):
+    assert (
+        run_main(
+            [
+                "rules-study",
+                "--rules",
+                str(RULES),
+                "--trials",
+                "30",
+                "--runs",
+                "1",
+                "--evaluation-episodes",
+                "10",
+                "--size",
+                "8",
+                "--mines",
+                "3",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    text = (tmp_path / "rules.md").read_text()
+    assert "DA + rules, epsilon from 0.1" in text and "Round trip" in text

@@ -1,0 +1,79 @@
+"""A trained agent's network as rules in the minefield's words: a Markdown table, a picture, the top ten."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from falcon_core import ParameterError, Rule, TDFalcon, load_agent
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.factories import make_env
+from physics_minefield.lab.names import BEARINGS, SONAR, action_names, feature_names, feature_ranges
+from physics_minefield.lab.storage import atomic_write_text, check_writable
+from render.plots import plot_boxes
+
+TOP = 10  # rules printed
+
+
+def explain(agent_path: str | os.PathLike, out: str | os.PathLike, config: ExperimentConfig | None = None) -> str:
+    """Write ``rules.md`` (every rule, most used first) and ``rules.png`` into ``out``; return the top rules' text."""
+    agent = load_agent(agent_path)
+    if not isinstance(agent, TDFalcon):
+        raise ParameterError(f"agent={str(agent_path)!r} holds a {type(agent).__name__}: only TD-FALCON reads as rules")
+    env = make_env(config or ExperimentConfig())
+    if int(env.observation_space.shape[0]) != agent.state_dim:
+        raise ParameterError(
+            f"agent={str(agent_path)!r} reads {agent.state_dim} state values; this environment gives "
+            f"{env.observation_space.shape[0]}: name the environment it was trained in"
+        )
+    rules = agent.rules(feature_names(env), action_names(env), feature_ranges(env))
+    ranked = sorted(rules, key=lambda r: -r.wins)
+    folder = check_writable(out)
+    total = sum(r.wins for r in rules) or 1
+    top_share = sum(r.wins for r in ranked[:TOP]) / total
+    lines = [
+        f"# Rules of {Path(agent_path).name}",
+        "",
+        f"{len(rules)} rules (one per committed node), most used first. The {min(TOP, len(rules))} most used "
+        f"won {top_share * 100:.1f}% of the {total:,} greedy decisions counted.",
+        "",
+        "| # | node | rule | action | Q | won | share % |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for rank, rule in enumerate(ranked, start=1):
+        node = rules.index(rule)
+        condition = " AND ".join(rule.conditions()) or "always"
+        lines.append(
+            f"| {rank} | {node} | IF {condition} | {rule.action_text()} | {rule.q:.2f} | {rule.wins:,} "
+            f"| {rule.wins / total * 100:.1f} |"
+        )
+    atomic_write_text(folder / "rules.md", "\n".join(lines) + "\n")
+    if not agent.continuous and agent.state_dim == len(SONAR) + len(BEARINGS):
+        plot_boxes(
+            _panels(ranked),
+            [f"sonar {ray}" for ray in SONAR],
+            folder / "rules.png",
+            f"{len(rules)} rules: the sonar box of each, per bearing of the target (most used first)",
+        )
+    head = [f"{len(rules)} rules; the {min(TOP, len(rules))} most used ({top_share * 100:.1f}% of decisions):"]
+    head += [f"  {rule}" for rule in ranked[:TOP]]
+    return (
+        "\n".join(head)
+        + f"\nwrote {folder / 'rules.md'}"
+        + (f" and {folder / 'rules.png'}" if (folder / "rules.png").exists() else "")
+    )
+
+
+def _panels(ranked: list[Rule], per_panel: int = 12) -> dict:
+    """Per bearing octant: the rules whose box admits it, as (label, sonar intervals, action)."""
+    panels = {}
+    for b, bearing in enumerate(BEARINGS):
+        entries = []
+        for rule in ranked:
+            low, high = rule.intervals[len(SONAR) + b]
+            others_allow_zero = all(rule.intervals[len(SONAR) + o][0] <= 0.0 for o in range(len(BEARINGS)) if o != b)
+            if high >= 1.0 and others_allow_zero:
+                label = f"{rule.action_text()}  Q {rule.q:.2f}  ({rule.wins:,})"
+                entries.append((label, rule.intervals[: len(SONAR)], rule.action_text()))
+        panels[f"target {bearing}"] = entries[:per_panel]
+    return panels

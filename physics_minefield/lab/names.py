@@ -1,0 +1,35 @@
+"""The minefield's words for the agents' inputs and outputs, so that learned rules read in the task's terms."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+SONAR = ("left", "ahead-left", "ahead", "ahead-right", "right")  # the five rays, -90 to +90 degrees
+BEARINGS = ("ahead", "ahead-right", "right", "behind-right", "behind", "behind-left", "left", "ahead-left")
+MOVES = ("left90", "left45", "forward", "right45", "right90")  # the five moves, as Move 0..4
+
+
+def feature_names(env: gym.Env) -> tuple[str, ...]:
+    """A name per observation value: ``sonar[ray]``, then the bearing (``bearing=octant`` for one-hot ones)."""
+    sonar = tuple(f"sonar[{ray}]" for ray in SONAR)
+    width = int(env.observation_space.shape[0]) - len(SONAR)
+    if width == len(BEARINGS):
+        return sonar + tuple(f"bearing={b}" for b in BEARINGS)
+    if width == 2:
+        return sonar + ("bearing sin", "bearing cos")
+    return sonar + tuple(f"bearing=sector{i}" for i in range(width))
+
+
+def action_names(env: gym.Env) -> tuple[str, ...]:
+    """A name per discrete move, or per dimension of the continuous action."""
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        return MOVES
+    return ("steering", "speed")[: int(env.action_space.shape[0])]
+
+
+def feature_ranges(env: gym.Env) -> tuple[tuple[float, float], ...]:
+    """The values each observation can take: a sonar reads at least 1/(longest distance), bearings span [0, 1]."""
+    world = env.unwrapped
+    longest = getattr(world, "sonar_range", None) or world.size  # continuous sonar range, or the grid's side
+    width = int(env.observation_space.shape[0]) - len(SONAR)
+    return ((1.0 / longest, 1.0),) * len(SONAR) + ((0.0, 1.0),) * width
