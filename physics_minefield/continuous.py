@@ -54,7 +54,7 @@ class MinefieldContinuousEnv(MinefieldBase):
 
     | Index | Observation | Min | Max |
     |-------|-------------|-----|-----|
-    | 0-4 | sonar at -90 .. +90 deg: ``1 / max(d, 1)``, d in cells up to ``sonar_range`` | 1/sonar_range | 1 |
+    | 0-4 | sonar at -90 .. +90 deg: ``1 / max(d, 1)``, d in cells up to ``sonar_range`` (0: no echo) | 0 | 1 |
     | 5- | target bearing relative to the heading (B values, see below) | 0 | 1 |
 
     Bearing encodings: ``"octant"`` one-hot over 8 (B = 8), ``"fine"`` one-hot over 16 sectors
@@ -68,20 +68,27 @@ class MinefieldContinuousEnv(MinefieldBase):
     As ``Minefield-v0``: the heading is the octant toward the target, diagonals snapped to N or S.
 
     ## Episode End
-    ``terminated``: success, mine or wall; ``truncated``: ``max_steps`` decisions.
+    ``terminated``: success, mine or wall (``outcome`` "success", "mine", "wall"); ``truncated``:
+    ``max_steps`` decisions ("timeout"). Registered with ``max_episode_steps=30``; with
+    ``gymnasium.make(..., max_steps=N)`` pass ``max_episode_steps=N`` too.
 
     ## Arguments
     ``size``, ``n_mines``, ``max_steps``, ``reward_scheme``, ``noise`` as ``Minefield-v0``;
     ``controller``, ``speed`` (cells/s), ``min_speed``, ``speed_control``,
     ``decision_seconds``, ``substeps``, ``sonar_range`` (cells), ``bearing``, ``target_radius``.
+    Steering outside [-1, 1] is refused, not clipped.
 
     ## Info
-    ``action_mask`` (5 booleans; all True under steering), ``shortest_distance`` (straight-line
-    distance to the target in moves of one cell), ``steps``, ``position``, ``heading``
-    (radians), and at the end ``outcome`` in {"success", "mine", "wall", "timeout"}.
+    ``action_mask`` (5 booleans; all True under steering; none after a terminating step; also
+    ``env.action_masks()``), ``invalid_action`` (the move left the field), ``shortest_distance``
+    (straight-line distance to the target in moves of one cell), ``steps``, ``position``,
+    ``heading`` (radians), and at the end ``outcome`` in {"success", "mine", "wall", "timeout"}.
 
     ## Version History
-    - v0: dynamic vehicle, steering or five moves, continuous sonar.
+    - v0: dynamic vehicle, steering or five moves, continuous sonar. Package 0.2, same dynamics:
+      sensor noise draws from a generator of its own (the fields of a seed no longer depend on
+      the noise), a dropped-out ray reads 0, ``bearing_flip`` acts on every bearing encoding,
+      ``invalid_action`` in info, out-of-range steering refused.
     """
 
     def __init__(

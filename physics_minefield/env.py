@@ -65,7 +65,11 @@ class MinefieldEnv(MinefieldBase):
 
     ## Episode End
     ``terminated``: the vehicle reaches the target (``outcome="success"``) or touches a mine
-    (``"mine"``). ``truncated``: ``max_steps`` moves made (``"timeout"``).
+    (``"mine"``). ``truncated``: ``max_steps`` moves made (``"timeout"``); a time-out is not a
+    terminal state, so its ``action_mask`` is the true one. (The ``"wall"`` outcome exists only
+    in the continuous world: here a move off the field is not offered.) Registered with
+    ``max_episode_steps=30``; with ``gymnasium.make(..., max_steps=N)`` pass
+    ``max_episode_steps=N`` too.
 
     ## Arguments
     ``size`` (4-256, default 16), ``n_mines`` (default 10), ``max_steps`` (default 30),
@@ -74,11 +78,19 @@ class MinefieldEnv(MinefieldBase):
     ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none).
 
     ## Info
-    ``action_mask`` (5 booleans), ``shortest_distance`` (Chebyshev, start to target),
+    ``action_mask`` (5 booleans, also ``env.action_masks()`` as sb3-contrib's MaskablePPO reads
+    it; none after a terminating step), ``invalid_action`` (the action was not offered: it
+    spent a step turning in place), ``shortest_distance`` (Chebyshev, start to target),
     ``steps``, ``cell``, ``heading``, and at the end ``outcome``.
 
+    Actions may be a Python int, a NumPy integer or a 0-d integer array (what a policy's
+    ``predict`` returns for one observation).
+
     ## Version History
-    - v0: the paper's task on a pymunk world, grid-faithful sonar.
+    - v0: the paper's task on a pymunk world, grid-faithful sonar. Package 0.2, the same
+      observations, rewards and masks on every clean step (a recorded 20,000-step trajectory
+      checks it): sensor noise draws from a generator of its own, the mask at a time-out is the
+      true one, ``invalid_action`` in info, ``action_masks()``, 0-d integer actions accepted.
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)
