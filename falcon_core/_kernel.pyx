@@ -201,6 +201,8 @@ cdef class Kernel:
     cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window
     cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, sarsa, terminal_direct
     cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
+    cdef bint better_actions  # continuous: a node adopts a better action and keeps its own otherwise
+    cdef double explore_spread  # continuous: explore around the winner's action (0: uniformly)
     cdef bint terminal_reward
     cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
     # the network (FusionART's arrays)
@@ -272,6 +274,8 @@ cdef class Kernel:
         self.lookup_vigilance = p["lookup_vigilance"]
         self.learn_reward_choice = p["learn_reward_choice"]
         self.bound = ("upper", "both", "none").index(p["bound"])
+        self.better_actions = p["action_learning"] == "better"
+        self.explore_spread = 0.0 if p["explore_spread"] is None else p["explore_spread"]
         self.sarsa = p["td_rule"] == "sarsa"
         self.terminal_direct = p["terminal"] == "direct"
         self.terminal_reward = p["terminal"] == "bootstrap"
@@ -611,9 +615,12 @@ cdef class Kernel:
         j = self.search(s, slot, NO_VERIFY, self.perfect_mismatch, &overwrite)
         self.x3[0] = q_new
         self.x3[1] = 1.0 - q_new
-        self.learn_node(j, overwrite, x, xa)
+        action_rule = 0  # eq 4
+        if self.continuous and self.better_actions and j < self.n:
+            action_rule = 1 if q_new > self.readout(j) else 2  # 1: replace, 2: keep
+        self.learn_node(j, overwrite, x, xa, action_rule)
 
-    cdef void learn_node(self, int j, bint overwrite, const double* x, const double* xa):
+    cdef void learn_node(self, int j, bint overwrite, const double* x, const double* xa, int action_rule):
         cdef int k, i, dim
         cdef double b
         cdef double* row
@@ -637,7 +644,9 @@ cdef class Kernel:
             dim = dims[k]
             row = weights[k] + j * dim
             b = self.beta[k]
-            if overwrite:
+            if k == 1 and action_rule == 2:
+                continue
+            if overwrite or (k == 1 and action_rule == 1):
                 memcpy(row, inputs[k], dim * sizeof(double))
             elif b == 1.0:
                 for i in range(dim):
@@ -743,6 +752,19 @@ cdef class Kernel:
         self.last_explored = False
         if explore and rng.random() < epsilon:
             self.last_explored = True
+            if self.explore_spread > 0.0:
+                j = self.direct_search(self.x1, False, False, True)
+                if j != self.n:
+                    out = np.empty(self.action_dim)
+                    o = _data(out)
+                    row = self.w2 + j * self.d2
+                    noise = rng.standard_normal(self.action_dim)
+                    for i in range(self.action_dim):
+                        o[i] = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
+                        o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
+                        o[i] = o[i] + self.explore_spread * noise[i]
+                        o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
+                    return out
             return rng.random(self.action_dim)
         j = self.direct_search(self.x1, False, False, True)
         if j == self.n:

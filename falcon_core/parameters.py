@@ -56,6 +56,10 @@ class FalconParameters:
     q_window: tuple | None = (-0.10, 0.20)  # (low, high): a node learns a target only within this of its Q
     selection_q_floor: float | None = None  # DA: nodes whose Q is below this do not compete; None: off
     perfect_mismatch: bool = False  # learning stops at a reset node with a perfect state match, overwriting it
+    action_learning: str = "widen"  # continuous actions: "widen" (the action box takes in the new action, eq 4)
+    #   or "better" (a node adopts the new action when the target beats its Q, and keeps its own otherwise)
+    explore_spread: float | None = None  # continuous actions: explore around the winner's action with this
+    #   standard deviation (in [0, 1] units), in (0, 1]; None: explore uniformly
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
@@ -79,6 +83,9 @@ class FalconParameters:
         check_choice("td_rule", self.td_rule, ("q", "sarsa"))
         check_choice("terminal", self.terminal, TERMINALS)
         check_choice("bound", self.bound, BOUNDS)
+        check_choice("action_learning", self.action_learning, ("widen", "better"))
+        if self.explore_spread is not None:
+            set_(self, "explore_spread", check_range("explore_spread", self.explore_spread, 0.0, 1.0, low_open=True))
         for name in SWITCHES:
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -136,6 +143,9 @@ class FalconParameters:
                 f"verify_margin={self.verify_margin!r} has no effect with continuous actions (verification looks up "
                 "the proposed discrete action's Q): set verify_margin=None"
             )
+        if not continuous and (self.action_learning != "widen" or self.explore_spread is not None):
+            name = "action_learning" if self.action_learning != "widen" else "explore_spread"
+            raise ParameterError(f"{name}={getattr(self, name)!r} has no effect with discrete actions: leave it unset")
         if self.verify_margin is None and not self.verify_tracking:
             raise ParameterError(
                 "verify_tracking=False has no effect without verification: set verify_margin, or leave verify_tracking"

@@ -149,6 +149,8 @@ class TDFalcon(DiscreteAgent):
             action = self._act_numpy(state, mask, explore)
             node = self._decision.node
         if node is not None and node >= 0:
+            if node >= len(self._wins):  # nodes written through art.set_weights
+                self._wins += [0] * (self.art.n_nodes - len(self._wins))
             self._wins[node] += 1
         return action
 
@@ -157,6 +159,12 @@ class TDFalcon(DiscreteAgent):
         if self.continuous:
             if explore and self.rng.random() < self.exploration.value:
                 self.last_decision = Decision(None, None, True)
+                spread = self.params.explore_spread
+                if spread is not None:
+                    j = self._direct_search(x1, None, verify=False, floor=True)
+                    if j != self.art.uncommitted:
+                        centre = self._box_centre(self.art.weights(ACTION)[j])
+                        return np.clip(centre + spread * self.rng.standard_normal(self.action_dim), 0.0, 1.0)
                 return self.rng.random(self.action_dim)
             return self._act_continuous(x1)
         valid = self._mask(mask, "mask")
@@ -193,7 +201,7 @@ class TDFalcon(DiscreteAgent):
         else:
             q_new = self._learn_numpy(state, action, reward, next_state, done, next_mask, next_action)
         if len(self._wins) < self.art.n_nodes:
-            self._wins.append(0)
+            self._wins += [0] * (self.art.n_nodes - len(self._wins))
         return q_new
 
     def _learn_numpy(
@@ -246,7 +254,9 @@ class TDFalcon(DiscreteAgent):
     @property
     def wins(self) -> np.ndarray:
         """How many greedy decisions each committed node has won (saved with the agent)."""
-        return np.array(self._wins, dtype=np.int64)
+        counts = np.zeros(self.art.n_nodes, dtype=np.int64)
+        counts[: len(self._wins)] = self._wins[: self.art.n_nodes]
+        return counts
 
     def rules(
         self,
@@ -425,7 +435,10 @@ class TDFalcon(DiscreteAgent):
             ok &= (gap >= p.q_window[0]) & (gap <= p.q_window[1])
         ok[n] = True
         j, overwrite = first_resonant(choice, state.match, ok, p.rho[STATE], p.perfect_mismatch)
-        return art.learn_node((x1, x2, x3), j, overwrite)
+        rules = None
+        if self.continuous and p.action_learning == "better" and j < n:
+            rules = {ACTION: "replace" if q_new > self._readout()[j] else "keep"}
+        return art.learn_node((x1, x2, x3), j, overwrite, rules)
 
     # ----------------------------------------------------------------- the compiled backend
     def _sync_kernel(self) -> None:
@@ -539,7 +552,7 @@ class TDFalcon(DiscreteAgent):
             "trial": self.exploration.trial,
         }
         arrays = {f"w{k}": np.array(self.art.weights(k)) for k in range(3)}
-        arrays["wins"] = np.array(self._wins, dtype=np.int64)
+        arrays["wins"] = self.wins
         save_archive(path, header, arrays)
 
     @classmethod

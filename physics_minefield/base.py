@@ -50,6 +50,7 @@ class MinefieldBase(gym.Env):
         self._mask = np.ones(5, dtype=bool)
         self._sonar: list[float] = []
         self._sonar_ends: list[tuple[float, float]] = []
+        self._sensed_ends: list[tuple[float, float]] | None = None  # where noisy readings put the obstacles
         self._bearing: tuple[float, ...] = ()
         self.noise_random: np.random.Generator | None = None  # the noise draws; apart from the field drawing
         self._invalid = False
@@ -131,8 +132,14 @@ class MinefieldBase(gym.Env):
         raise NotImplementedError
 
     def _sense(self) -> None:
-        """Set ``_sonar``, ``_sonar_ends`` and ``_bearing`` from the world."""
+        """Set ``_sonar``, ``_sonar_ends`` (``_sensed_ends`` under noise) and ``_bearing`` from the world."""
         raise NotImplementedError
+
+    def _sensed(self, directions: list, noisy: list[float], limit: float) -> list:
+        """Where noisy ray distances put the obstacles (``directions`` one move or cell long each; a dropped-out
+        ray, which sees nothing, reaches ``limit``)."""
+        x, y = self.world.position
+        return [(x + dx * min(d, limit), y + dy * min(d, limit)) for (dx, dy), d in zip(directions, noisy)]
 
     def _heading_angle(self) -> float:
         """The heading in radians, 0 = +x, clockwise positive (y downward)."""
@@ -181,7 +188,11 @@ class MinefieldBase(gym.Env):
     def scene(self, hud: str = "") -> Scene:
         """A plain description of the current state for ``render`` (no pymunk objects)."""
         position = self.world.position
-        rays = tuple(Ray(position, (float(e[0]), float(e[1])), float(r)) for e, r in zip(self._sonar_ends, self._sonar))
+        sensed = self._sensed_ends or [None] * len(self._sonar)
+        rays = tuple(
+            Ray(position, (float(e[0]), float(e[1])), float(r), None if s is None else (float(s[0]), float(s[1])))
+            for e, r, s in zip(self._sonar_ends, self._sonar, sensed)
+        )
         return Scene(
             size=self.size,
             mines=tuple((float(x), float(y)) for x, y in self.layout.mines),

@@ -203,8 +203,10 @@ class MinefieldContinuousEnv(MinefieldBase):
         distances, self._sonar_ends = sonar_distances(self.world, position, directions, self.sonar_range)
         tx, ty = self.layout.target
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle
+        self._sensed_ends = None
         if self.noise:
             distances = noisy_distances(self.noise, distances, self.noise_random)
+            self._sensed_ends = self._sensed(directions, distances, self.sonar_range)
             relative += bearing_shift(self.noise, self.noise_random) * FLIP_ANGLE[self.bearing]
         floor = 1.0 / self.sonar_range  # the reading at the longest range; a dropped-out ray reads 0
         self._sonar = [r if r == 0.0 else max(r, floor) for r in sonar_readings(distances, "continuous")]

@@ -151,8 +151,10 @@ class MinefieldEnv(MinefieldBase):
         directions = SONAR_DIRECTIONS[self.heading]
         distances, self._sonar_ends = sonar_distances(self.world, self.world.position, directions, self._sonar_range)
         relative = bearing_octant(self.cell, self.layout.target, self.heading)
+        self._sensed_ends = None
         if self.noise:
             distances = noisy_distances(self.noise, distances, self.noise_random)
+            self._sensed_ends = self._sensed(list(directions), distances, self._sonar_range)
             if relative is not None:
                 relative = (relative + bearing_shift(self.noise, self.noise_random)) % 8
         self._sonar = sonar_readings(distances, self.sonar_mode)

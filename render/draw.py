@@ -19,6 +19,7 @@ MINE = (60, 60, 60)
 TARGET = (40, 170, 80)
 VEHICLE = (30, 90, 230)  # kept unique in the frame so a test can find the vehicle
 TRAIL = (120, 150, 220)
+TRUE_RAY = (150, 150, 150)  # the physical ray under a noisy sensor
 HUD_BACKGROUND = (30, 30, 36)
 HUD_TEXT = (240, 240, 240)
 OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
@@ -97,7 +98,21 @@ def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
         points = np.array([g.point(p) for p in scene.trail], dtype=np.int32).reshape(-1, 1, 2)
         cv2.polylines(frame, [points], False, TRAIL, max(1, size // 256), cv2.LINE_AA, _SHIFT)
     for ray in scene.rays:
-        cv2.line(frame, g.point(ray.start), g.point(ray.end), ray_colour(ray.reading), 1, cv2.LINE_AA, _SHIFT)
+        if ray.sensed is None:
+            cv2.line(frame, g.point(ray.start), g.point(ray.end), ray_colour(ray.reading), 1, cv2.LINE_AA, _SHIFT)
+            continue
+        # a noisy sensor: the true ray thin and grey, what the reading says in its colour with a dot at its end
+        cv2.line(frame, g.point(ray.start), g.point(ray.end), TRUE_RAY, 1, cv2.LINE_AA, _SHIFT)
+        cv2.line(frame, g.point(ray.start), g.point(ray.sensed), ray_colour(ray.reading), 2, cv2.LINE_AA, _SHIFT)
+        cv2.circle(
+            frame,
+            g.point(ray.sensed),
+            max(2 * _ONE, size // 160 * _ONE),
+            ray_colour(ray.reading),
+            -1,
+            cv2.LINE_AA,
+            _SHIFT,
+        )
     centre = g.point(scene.vehicle)
     radius = max(g.length(scene.vehicle_radius * 1.6), 3 * _ONE)
     cv2.circle(frame, centre, radius, VEHICLE, -1, cv2.LINE_AA, _SHIFT)

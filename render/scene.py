@@ -14,11 +14,16 @@ Point = tuple[float, float]
 
 @dataclass(frozen=True)
 class Ray:
-    """One sonar ray from ``start`` to its hit point ``end``, with its reading in [0, 1]."""
+    """One sonar ray from ``start`` to its hit point ``end``, with its reading in [0, 1].
+
+    ``sensed`` is where the reading puts the obstacle when it differs from the truth (a noisy
+    sensor); None when the reading is the truth.
+    """
 
     start: Point
     end: Point
     reading: float
+    sensed: Point | None = None
 
 
 @dataclass(frozen=True)
@@ -52,12 +57,21 @@ def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     heading = a.heading + turn * t
     rays = []
     for index, ray in enumerate(a.rays):
+        after = b.rays[index] if index < len(b.rays) else None
         dx, dy = ray.end[0] - ray.start[0], ray.end[1] - ray.start[1]
-        length = math.hypot(dx, dy)
-        if index < len(b.rays):
-            after = b.rays[index]
-            length += (math.hypot(after.end[0] - after.start[0], after.end[1] - after.start[1]) - length) * t
         angle = heading + (math.atan2(dy, dx) - a.heading)
-        end = (vehicle[0] + length * math.cos(angle), vehicle[1] + length * math.sin(angle))
-        rays.append(Ray(vehicle, end, ray.reading))
+        end = _attached(vehicle, angle, ray.start, ray.end, None if after is None else (after.start, after.end), t)
+        sensed = None
+        if ray.sensed is not None:
+            later = None if after is None or after.sensed is None else (after.start, after.sensed)
+            sensed = _attached(vehicle, angle, ray.start, ray.sensed, later, t)
+        rays.append(Ray(vehicle, end, ray.reading, sensed))
     return replace(a, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)
+
+
+def _attached(origin: Point, angle: float, start: Point, end: Point, later: tuple | None, t: float) -> Point:
+    """The end of a ray drawn from ``origin`` at ``angle``, its length blended toward the ``later`` ray's."""
+    length = math.hypot(end[0] - start[0], end[1] - start[1])
+    if later is not None:
+        length += (math.hypot(later[1][0] - later[0][0], later[1][1] - later[0][1]) - length) * t
+    return (origin[0] + length * math.cos(angle), origin[1] + length * math.sin(angle))

@@ -99,6 +99,8 @@ class PolicyAgent:
 
     def __init__(self, model: object, masked: bool, state_dim: int) -> None:
         self.model = model
+        space = model.action_space
+        self.box = None if isinstance(space, gym.spaces.Discrete) else (space.low, space.high)
         self.masked = masked
         self.state_dim = state_dim
         self.rng = np.random.default_rng(0)  # unused by the policy; kept so an evaluation can restore it
@@ -111,13 +113,19 @@ class PolicyAgent:
     def epsilon(self) -> float:
         return 0.0
 
-    def act(self, state: object, mask: object = None, explore: bool = False) -> int:
-        """The policy's deterministic action (the mask is passed to MaskablePPO only)."""
+    def act(self, state: object, mask: object = None, explore: bool = False) -> int | np.ndarray:
+        """The policy's deterministic action (the mask is passed to MaskablePPO only).
+
+        A continuous action is returned as the lab's agents give it: scaled to [0, 1].
+        """
         if self.masked:
             action, _ = self.model.predict(state, deterministic=not explore, action_masks=mask)
         else:
             action, _ = self.model.predict(state, deterministic=not explore)
-        return int(action)
+        if self.box is None:
+            return int(action)
+        low, high = self.box
+        return np.clip((np.asarray(action, dtype=np.float64) - low) / (high - low), 0.0, 1.0)
 
     def save(self, path: object) -> None:
         """Save the policy's weights as a ``.npz`` (arrays and a JSON header, no pickle)."""

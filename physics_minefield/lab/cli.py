@@ -298,7 +298,7 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 
 
 def _cmd_video(args: argparse.Namespace) -> None:
-    from physics_minefield.lab.recording import VideoSettings, record_video, trained_or_loaded
+    from physics_minefield.lab.recording import VideoSettings, record_comparison, record_video, trained_or_loaded
     from render.video import VideoWriter
 
     grid = None
@@ -311,6 +311,16 @@ def _cmd_video(args: argparse.Namespace) -> None:
             raise ParameterError(f"--tile {args.tile!r} is not allowed: expected ROWS,COLS like 2,2")
     settings = VideoSettings(fps=args.fps, size=args.px)
     VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
+    if args.compare:
+        kinds = _labels(args.compare, AGENTS, "--compare")
+        config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), VIDEO)
+        agents = {
+            kind.upper(): trained_or_loaded(kind, config.replace(agent=kind), not args.quiet)[0] for kind in kinds
+        }
+        info = record_comparison(agents, config, args.out, args.episodes, config.seed, settings, not args.quiet)
+        summary = "; ".join(f"{label} {', '.join(o)}" for label, o in info["outcomes"].items())
+        print(f"wrote {info['path']}: {info['frames']} frames; outcomes {summary}")
+        return
     kind = args.agent if args.agent in AGENTS else "da"  # a saved agent: the configuration only sets the world
     config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), {**VIDEO, "agent": kind})
     agent, env = trained_or_loaded(args.agent, config, progress=not args.quiet)
@@ -418,6 +428,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=int, default=30, help="frames per second (default 30)")
     p.add_argument("--px", type=int, default=512, help="pixels a side of one episode's frame, 64-4096 (default 512)")
     p.add_argument("--tile", metavar="ROWS,COLS", help="several episodes side by side")
+    p.add_argument("--compare", metavar="AGENTS", help="agents side by side on the same fields, e.g. da,ae")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     _env_options(p)
     _agent_options(p)

@@ -76,13 +76,14 @@ def trained_or_loaded(spec: str, config: ExperimentConfig, progress: bool = True
     return agent, env
 
 
-def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int) -> tuple[list[Scene], dict]:
+def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int, label: str = "") -> tuple[list[Scene], dict]:
     """Run one greedy episode and return the scene after reset and after every decision.
 
     ``env`` may be wrapped (as ``gymnasium.make`` returns it): scenes come from ``env.unwrapped``.
     """
     obs, info = env.reset(seed=seed)
-    scenes = [env.unwrapped.scene(hud=f"episode {trial}  step 0")]
+    prefix = f"{label}  " if label else ""
+    scenes = [env.unwrapped.scene(hud=f"{prefix}episode {trial}  step 0")]
     while True:
         action = agent.act(obs, info.get("action_mask"), explore=False)
         obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
@@ -93,7 +94,7 @@ def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int) -> tu
             shown = " ".join(f"{v:+.2f}" for v in np.atleast_1d(to_env_action(env, to_agent_action(env, action))))
         node = "random" if decision.node is None else f"node {decision.node}"
         q = "" if decision.q is None else f" Q {decision.q:.2f}"
-        hud = f"episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}"
+        hud = f"{prefix}episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}"
         scenes.append(env.unwrapped.scene(hud=hud))
         if terminated or truncated:
             return scenes, info
@@ -170,3 +171,42 @@ def snapshot(env: gym.Env, out: str | os.PathLike, seed: int = 0, size: int = 76
     world = env.unwrapped
     hud = f"{world.size}x{world.size} field, {len(world.layout.mines)} mines, seed {seed}"
     return str(save_png(draw_scene(world.scene(hud=hud), size), out))
+
+
+def record_comparison(
+    agents: dict[str, Agent],
+    config: ExperimentConfig,
+    out: str | os.PathLike,
+    episodes: int = 3,
+    seed: int = 0,
+    settings: VideoSettings | None = None,
+    progress: bool = True,
+) -> dict:
+    """Record the same fields for several agents side by side, one tile per agent, episode after episode.
+
+    Every agent plays each field from the same seed (sensor noise has a generator of its own, so
+    the fields are the same whatever the noise). Returns each agent's outcomes and the frame count.
+    """
+    settings = settings or VideoSettings()
+    if episodes < 1:
+        raise ParameterError(f"episodes={episodes!r} is not allowed: expected an integer >= 1")
+    seeds = [int(s) for s in np.random.SeedSequence(seed).generate_state(episodes)]
+    played = {
+        label: [play_episode(agent, make_env(config), s, e + 1, label) for e, s in enumerate(seeds)]
+        for label, agent in agents.items()
+    }
+    outcomes = {label: [info["outcome"] for _, info in runs] for label, runs in played.items()}
+    with VideoWriter(out, settings.fps) as writer:
+        for episode in range(episodes):
+            streams = [episode_frames(played[label][episode][0], settings) for label in agents]
+            last: list[np.ndarray | None] = [None] * len(streams)
+            while True:
+                alive = False
+                for i, stream in enumerate(streams):
+                    frame = next(stream, None)
+                    if frame is not None:
+                        last[i], alive = frame, True
+                if not alive:
+                    break
+                writer.write(tile([f for f in last if f is not None], 1, len(streams)))
+    return {"outcomes": outcomes, "frames": writer.frames, "path": str(out)}

@@ -60,6 +60,7 @@ SWITCHES = {
     "slow-learning-ae": dict(preset="reference", selection="enumerate", beta=(0.5, 1.0, 0.5), lookup_vigilance=True),
     "sarsa-free": dict(preset="paper", td_rule="sarsa"),
     "bound-both": dict(preset="robust", bound="both"),
+    "continuous-better-spread": dict(preset="continuous", action_dim=1, action_learning="better", explore_spread=0.1),
 }
 
 

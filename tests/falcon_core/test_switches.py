@@ -1,6 +1,7 @@
 """Each direct-code-access switch of SPEC section 5 changes what it should, on hand-built networks."""
 
 import numpy as np
+import pytest
 
 from falcon_core import TDFalcon
 
@@ -118,3 +119,42 @@ def test_lookups_with_and_without_vigilance():
         network(agent, nodes)
         values[vigilance] = agent.q_value(STATE, 0)
     assert values == {True: 0.5, False: 0.8}
+
+
+def one_steering_node(backend: str, **params: object) -> TDFalcon:
+    """A continuous-action agent with one node: state box around 0.5, steering 0.30, Q 0.6."""
+    agent = TDFalcon(1, action_dim=1, seed=0, preset="continuous", rho=(0.5, 0.5, 0.0), q_window=None,
+                     backend=backend, **params)
+    w1 = np.array([[0.4, 0.4], [1.0, 1.0]])  # 0.4 <= s <= 0.6
+    w2 = np.array([[0.30, 0.70], [1.0, 1.0]])  # the steering 0.30 exactly
+    w3 = np.array([[0.6, 0.4], [1.0, 1.0]])
+    agent.art.set_weights([w1, w2, w3])
+    return agent
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+@pytest.mark.parametrize(("reward", "adopted"), [(1.0, True), (0.0, False)], ids=["better", "worse"])
+def test_better_action_learning_adopts_a_better_action_and_keeps_its_own_otherwise(backend, reward, adopted):
+    s = np.array([0.5])
+    for rule, widens in (("widen", True), ("better", False)):
+        agent = one_steering_node(backend, action_learning=rule, terminal="direct")
+        agent.learn(s, np.array([0.40]), reward, s, True)  # learned into the node (action match 0.9 >= 0.5)
+        assert agent.n_nodes == 1
+        w2 = agent.art.weights(1)[0]
+        if rule == "widen":
+            np.testing.assert_allclose(w2, [0.30, 0.60])  # the box now spans 0.30 to 0.40
+        elif adopted:
+            np.testing.assert_allclose(w2, [0.40, 0.60])  # the node steers 0.40 now
+        else:
+            np.testing.assert_allclose(w2, [0.30, 0.70])  # unchanged
+        del widens
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_exploration_around_the_winner_stays_near_its_action(backend):
+    s = np.array([0.5])
+    near = one_steering_node(backend, explore_spread=0.05, epsilon_start=1.0, epsilon_floor=1.0)
+    draws = np.array([near.act(s)[0] for _ in range(300)])
+    assert abs(draws.mean() - 0.30) < 0.02 and 0.03 < draws.std() < 0.07
+    uniform = one_steering_node(backend, epsilon_start=1.0, epsilon_floor=1.0)
+    assert np.array([uniform.act(s)[0] for _ in range(300)]).std() > 0.2

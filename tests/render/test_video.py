@@ -113,3 +113,34 @@ def test_draw_refuses_bad_sizes(size):
     env.reset(seed=0)
     with pytest.raises(RenderError, match="size"):
         draw_scene(env.scene(), size)
+
+
+def test_a_comparison_video_has_a_tile_per_agent_on_the_same_field(tmp_path):
+    """Two agents, one noisy field: two tiles side by side whose mines are drawn in the same places."""
+    from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+    from physics_minefield.lab.recording import record_comparison
+    from render.draw import MINE
+
+    config = ExperimentConfig(env=EnvConfig(noise="sonar_gauss=0.5"))
+    agents = {"DA": TDFalcon(13, n_actions=5, seed=0), "AE": TDFalcon(13, n_actions=5, seed=1, selection="enumerate")}
+    out = tmp_path / "compare.mp4"
+    info = record_comparison(agents, config, out, episodes=1, seed=4, settings=VideoSettings(fps=10, size=128))
+    assert set(info["outcomes"]) == {"DA", "AE"}
+    meta, frames = decode(out)
+    assert tuple(meta["size"]) == (256, 128)
+    first = frames[0]
+    left, right = first[:, :128].astype(int), first[:, 128:].astype(int)
+    mines = [np.all(np.abs(tile - np.array(MINE)) < 25, axis=2)[20:] for tile in (left, right)]  # below the HUD
+    overlap = (mines[0] & mines[1]).sum() / max((mines[0] | mines[1]).sum(), 1)
+    assert mines[0].sum() > 50 and overlap > 0.8
+
+
+def test_noisy_rays_show_where_the_reading_puts_the_obstacle():
+    env = MinefieldEnv(noise="sonar_gauss=1.0")
+    env.reset(seed=2)
+    rays = env.scene().rays
+    assert all(ray.sensed is not None for ray in rays)
+    assert any(np.hypot(*np.subtract(ray.sensed, ray.end)) > 0.1 for ray in rays)
+    clean = MinefieldEnv()
+    clean.reset(seed=2)
+    assert all(ray.sensed is None for ray in clean.scene().rays)
