@@ -87,6 +87,55 @@ cdef inline double* _data(cnp.ndarray array):
     return <double*> cnp.PyArray_DATA(array)
 
 
+cdef bint load_unit_vector(object value, double* out, Py_ssize_t n):
+    """Copy a C-contiguous float32 or float64 vector of ``n`` values in [0, 1] into ``out``; False otherwise."""
+    cdef cnp.ndarray array
+    cdef Py_ssize_t i
+    cdef int kind
+    cdef double v
+    if not isinstance(value, cnp.ndarray):
+        return False
+    array = <cnp.ndarray> value
+    if cnp.PyArray_NDIM(array) != 1 or array.shape[0] != n or not cnp.PyArray_ISCARRAY_RO(array):
+        return False
+    kind = cnp.PyArray_TYPE(array)
+    for i in range(n):
+        if kind == cnp.NPY_FLOAT64:
+            v = (<double*> cnp.PyArray_DATA(array))[i]
+        elif kind == cnp.NPY_FLOAT32:
+            v = (<float*> cnp.PyArray_DATA(array))[i]
+        else:
+            return False
+        if not (v >= 0.0 and v <= 1.0):
+            return False
+        out[i] = v
+    return True
+
+
+cdef bint load_mask(object mask, double* out, Py_ssize_t n):
+    """Copy a boolean mask of ``n`` entries (None: all valid) into ``out`` as 0/1; False unless one is valid."""
+    cdef cnp.ndarray array
+    cdef char* m
+    cdef Py_ssize_t a
+    cdef int count = 0
+    if mask is None:
+        for a in range(n):
+            out[a] = 1.0
+        return True
+    if not isinstance(mask, cnp.ndarray):
+        return False
+    array = <cnp.ndarray> mask
+    if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
+        return False
+    if array.shape[0] != n or not cnp.PyArray_ISCARRAY_RO(array):
+        return False
+    m = <char*> cnp.PyArray_DATA(array)
+    for a in range(n):
+        out[a] = 1.0 if m[a] else 0.0
+        count += m[a] != 0
+    return count > 0
+
+
 # --------------------------------------------------------------------- activation cache
 cdef class _Cache:
     """Every node's overlap |x ^ w_j| for the last few inputs of one channel, patched on learning."""
@@ -322,56 +371,12 @@ cdef class Kernel:
     # ----------------------------------------------------------------- inputs
     cdef bint load_state(self, object state, double* out):
         """Check a raw state (a float32 or float64 vector) and write it complement-coded to ``out``."""
-        cdef cnp.ndarray array
-        cdef int i, kind
-        cdef double v
-        cdef float* f
-        cdef double* d
-        if not isinstance(state, cnp.ndarray):
+        cdef int i
+        if not load_unit_vector(state, out, self.state_dim):
             return False
-        array = <cnp.ndarray> state
-        if cnp.PyArray_NDIM(array) != 1 or array.shape[0] != self.state_dim or not cnp.PyArray_ISCARRAY_RO(array):
-            return False
-        kind = cnp.PyArray_TYPE(array)
-        if kind == cnp.NPY_FLOAT64:
-            d = <double*> cnp.PyArray_DATA(array)
-            for i in range(self.state_dim):
-                out[i] = d[i]
-        elif kind == cnp.NPY_FLOAT32:
-            f = <float*> cnp.PyArray_DATA(array)
-            for i in range(self.state_dim):
-                out[i] = f[i]
-        else:
-            return False
-        for i in range(self.state_dim):
-            v = out[i]
-            if not (v >= 0.0 and v <= 1.0):
-                return False
         for i in range(self.n_complement):
             out[self.state_dim + i] = 1.0 - out[self.complement[i]]
         return True
-
-    cdef bint load_mask(self, object mask):
-        """Copy a boolean mask (n_actions entries, at least one True) into ``mask2`` as 0/1 floats."""
-        cdef cnp.ndarray array
-        cdef char* m
-        cdef int a, count = 0
-        if mask is None:
-            for a in range(self.n_actions):
-                self.mask2[a] = 1.0
-            return True
-        if not isinstance(mask, cnp.ndarray):
-            return False
-        array = <cnp.ndarray> mask
-        if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
-            return False
-        if array.shape[0] != self.n_actions or not cnp.PyArray_ISCARRAY_RO(array):
-            return False
-        m = <char*> cnp.PyArray_DATA(array)
-        for a in range(self.n_actions):
-            self.mask2[a] = 1.0 if m[a] else 0.0
-            count += m[a] != 0
-        return count > 0
 
     cdef bint load_action(self, object action, double* out, int* index):
         """A discrete action (an integer) or a continuous one (a float64 vector in [0, 1], complement-coded)."""
@@ -695,7 +700,7 @@ cdef class Kernel:
             return None
         if self.continuous:
             return self.act_continuous(rng, explore, epsilon)
-        if not self.load_mask(mask):
+        if not load_mask(mask, self.mask2, self.n_actions):
             return None
         self.last_node = -1
         self.last_q = float("nan")
@@ -807,7 +812,7 @@ cdef class Kernel:
                 if future != future:
                     return float("nan")
             else:
-                if not self.continuous and not self.load_mask(next_mask):
+                if not self.continuous and not load_mask(next_mask, self.mask2, self.n_actions):
                     return float("nan")
                 future = self.max_q(self.y1)
         td = reward + self.discount * future - q
@@ -862,7 +867,7 @@ cdef class BPKernel:
     cdef double* h
     cdef double* grad
     cdef double q_of[64]
-    cdef char valid[64]
+    cdef double valid[64]
     cdef int picks[64]
     cdef readonly double last_q  # NaN: explored
 
@@ -892,49 +897,6 @@ cdef class BPKernel:
         self.arrays = [w1, w2, dw1, dw2]
         self.w1 = _data(w1); self.w2 = _data(w2); self.dw1 = _data(dw1); self.dw2 = _data(dw2)
 
-    cdef bint load(self, object state, double* out):
-        cdef cnp.ndarray array
-        cdef int i, kind
-        cdef double v
-        if not isinstance(state, cnp.ndarray):
-            return False
-        array = <cnp.ndarray> state
-        if cnp.PyArray_NDIM(array) != 1 or array.shape[0] != self.state_dim or not cnp.PyArray_ISCARRAY_RO(array):
-            return False
-        kind = cnp.PyArray_TYPE(array)
-        for i in range(self.state_dim):
-            if kind == cnp.NPY_FLOAT64:
-                v = (<double*> cnp.PyArray_DATA(array))[i]
-            elif kind == cnp.NPY_FLOAT32:
-                v = (<float*> cnp.PyArray_DATA(array))[i]
-            else:
-                return False
-            if not (v >= 0.0 and v <= 1.0):
-                return False
-            out[i] = v
-        return True
-
-    cdef bint load_mask(self, object mask):
-        cdef cnp.ndarray array
-        cdef char* m
-        cdef int a, count = 0
-        if mask is None:
-            for a in range(self.n_actions):
-                self.valid[a] = 1
-            return True
-        if not isinstance(mask, cnp.ndarray):
-            return False
-        array = <cnp.ndarray> mask
-        if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
-            return False
-        if array.shape[0] != self.n_actions or not cnp.PyArray_ISCARRAY_RO(array):
-            return False
-        m = <char*> cnp.PyArray_DATA(array)
-        for a in range(self.n_actions):
-            self.valid[a] = m[a] != 0
-            count += m[a] != 0
-        return count > 0
-
     cdef void share(self, const double* s) noexcept:
         """The state's and the bias's share of every hidden unit's input."""
         cdef int i, j
@@ -960,7 +922,7 @@ cdef class BPKernel:
         """Epsilon-greedy action over the valid ones; None when an input is not in the kernel's form."""
         cdef int a, count = 0
         cdef double best = -INFINITY
-        if not self.load(state, self.s) or not self.load_mask(mask):
+        if not load_unit_vector(state, self.s, self.state_dim) or not load_mask(mask, self.valid, self.n_actions):
             return None
         self.last_q = float("nan")
         if explore and rng.random() < epsilon:
@@ -987,12 +949,12 @@ cdef class BPKernel:
         cdef int a, i, j
         cdef double future = -INFINITY, q, td, target, step
         cdef double* row
-        if not isfinite(reward) or action < 0 or action >= self.n_actions or not self.load(state, self.s):
+        if not isfinite(reward) or action < 0 or action >= self.n_actions or not load_unit_vector(state, self.s, self.state_dim):
             return float("nan")
         if done:
             future = reward if self.terminal_reward else 0.0
         else:
-            if not self.load(next_state, self.s2) or not self.load_mask(next_mask):
+            if not load_unit_vector(next_state, self.s2, self.state_dim) or not load_mask(next_mask, self.valid, self.n_actions):
                 return float("nan")
             self.share(self.s2)
             for a in range(self.n_actions):
@@ -1027,7 +989,7 @@ cdef class BPKernel:
 
     def q_value(self, object state, int action):
         """Q(state, action), or NaN when the state is not in the kernel's form."""
-        if action < 0 or action >= self.n_actions or not self.load(state, self.s):
+        if action < 0 or action >= self.n_actions or not load_unit_vector(state, self.s, self.state_dim):
             return float("nan")
         self.share(self.s)
         return self.q(action)

@@ -57,14 +57,22 @@ def _param(text: str) -> tuple[str, object]:
     return key.strip(), parsed
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= 1") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not allowed: expected an integer >= 1")
-    return value
+def _integer(low: int) -> Callable[[str], int]:
+    """An argument type: an integer >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < low:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= {low}")
+        return value
+
+    return parse
+
+
+_positive, _seed = _integer(1), _integer(0)
 
 
 def _groups(text: str) -> tuple[int, ...]:
@@ -84,16 +92,6 @@ def _groups(text: str) -> tuple[int, ...]:
     if not values or min(values) < 0 or len(set(values)) != len(values):
         raise argparse.ArgumentTypeError(bad)
     return tuple(values)
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= 0") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} is not allowed: expected an integer >= 0")
-    return value
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -112,6 +112,20 @@ def episode_frames(scenes: list[Scene], settings: VideoSettings) -> Iterator[np.
         yield card
 
 
+def tiled(streams: list[Iterator[np.ndarray]], rows: int, cols: int) -> Iterator[np.ndarray]:
+    """Frames of several episodes side by side until the longest ends (a finished one holds its last frame)."""
+    last: list[np.ndarray | None] = [None] * len(streams)
+    while True:
+        alive = False
+        for i, stream in enumerate(streams):
+            frame = next(stream, None)
+            if frame is not None:
+                last[i], alive = frame, True
+        if not alive:
+            return
+        yield tile([f for f in last if f is not None], rows, cols)
+
+
 def record_video(
     agent: Agent,
     env: gym.Env,
@@ -150,17 +164,8 @@ def record_video(
             )
             with tqdm(total=total, desc="writing", unit="frame", disable=not progress) as bar:
                 for group in groups:
-                    streams = [episode_frames(scenes, settings) for scenes, _ in group]
-                    last: list[np.ndarray | None] = [None] * len(streams)
-                    while True:
-                        alive = False
-                        for i, stream in enumerate(streams):
-                            frame = next(stream, None)
-                            if frame is not None:
-                                last[i], alive = frame, True
-                        if not alive:
-                            break
-                        writer.write(tile([f for f in last if f is not None], rows, cols))
+                    for frame in tiled([episode_frames(scenes, settings) for scenes, _ in group], rows, cols):
+                        writer.write(frame)
                         bar.update(1)
     return {"outcomes": outcomes, "moves": moves, "frames": writer.frames, "path": str(out)}
 
@@ -199,14 +204,6 @@ def record_comparison(
     with VideoWriter(out, settings.fps) as writer:
         for episode in range(episodes):
             streams = [episode_frames(played[label][episode][0], settings) for label in agents]
-            last: list[np.ndarray | None] = [None] * len(streams)
-            while True:
-                alive = False
-                for i, stream in enumerate(streams):
-                    frame = next(stream, None)
-                    if frame is not None:
-                        last[i], alive = frame, True
-                if not alive:
-                    break
-                writer.write(tile([f for f in last if f is not None], 1, len(streams)))
+            for frame in tiled(streams, 1, len(streams)):
+                writer.write(frame)
     return {"outcomes": outcomes, "frames": writer.frames, "path": str(out)}

@@ -123,8 +123,9 @@ def test_lookups_with_and_without_vigilance():
 
 def one_steering_node(backend: str, **params: object) -> TDFalcon:
     """A continuous-action agent with one node: state box around 0.5, steering 0.30, Q 0.6."""
-    agent = TDFalcon(1, action_dim=1, seed=0, preset="continuous", rho=(0.5, 0.5, 0.0), q_window=None,
-                     backend=backend, **params)
+    agent = TDFalcon(
+        1, action_dim=1, seed=0, preset="continuous", rho=(0.5, 0.5, 0.0), q_window=None, backend=backend, **params
+    )
     w1 = np.array([[0.4, 0.4], [1.0, 1.0]])  # 0.4 <= s <= 0.6
     w2 = np.array([[0.30, 0.70], [1.0, 1.0]])  # the steering 0.30 exactly
     w3 = np.array([[0.6, 0.4], [1.0, 1.0]])
