@@ -61,7 +61,7 @@ def test_toml_config_and_overrides(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["train", "--agent", "ae", "--trials", "0"], "--trials: 0 is not allowed"),
+        (["train", "--agent", "ae", "--trials", "0"], "--trials: '0' is not allowed"),
         (["train", "--param", "rhoo=0.3"], "unknown parameter 'rhoo'"),
         (["train", "--size", "2"], "size=2"),
     ],
@@ -81,8 +81,8 @@ def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, args, message):
 
 def test_unknown_agent_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(["train", "--agent", "dqn", "--out", str(tmp_path)])
-    assert exit_info.value.code == 2 and "dqn" in capsys.readouterr().err
+        main(["train", "--agent", "a2c", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2 and "a2c" in capsys.readouterr().err
 
 
 def test_typo_in_toml_exits_2(tmp_path, capsys):
