@@ -250,6 +250,48 @@ def kernel_cost(agent: TDFalcon, steps: int = 3000) -> float:
     return float(np.median(times)) / 1000.0
 
 
+def training_step_costs(steps: int) -> dict | None:
+    """Wall microseconds per training step (environment included) of PPO and of DA, side by side; None without
+    the 'baselines' extra."""
+    try:
+        from stable_baselines3 import PPO
+    except ImportError:
+        return None
+    from physics_minefield.lab.baselines import TimedEnv
+
+    env = TimedEnv(MinefieldEnv())
+    model = PPO("MlpPolicy", env, seed=0, verbose=0, device="cpu")
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    ppo = (time.perf_counter() - start) / steps * 1e6
+    ppo_env = env.env_ns / steps / 1000
+    agent, env = TDFalcon(13, n_actions=5, seed=0), MinefieldEnv()
+    obs, info = env.reset(seed=0)
+    start, done_steps, env_ns = time.perf_counter(), 0, 0
+    while done_steps < steps:
+        action = agent.act(obs, info["action_mask"])
+        t0 = time.perf_counter_ns()
+        nxt, reward, terminated, truncated, info = env.step(action)
+        env_ns += time.perf_counter_ns() - t0
+        done = terminated or truncated
+        agent.learn(obs, action, reward, nxt, done, info["action_mask"])
+        obs = nxt
+        done_steps += 1
+        if done:
+            agent.exploration.step()
+            obs, info = env.reset()
+    da = (time.perf_counter() - start) / steps * 1e6
+    da_env = env_ns / steps / 1000
+    return {
+        "steps": steps,
+        "ppo_us_per_step": ppo,
+        "ppo_agent_us_per_step": ppo - ppo_env,
+        "da_us_per_step": da,
+        "da_agent_us_per_step": da - da_env,
+        "ppo_over_da_agent": (ppo - ppo_env) / (da - da_env),
+    }
+
+
 def peak_memory(trials: int) -> dict:
     code = (
         "import resource, sys\nfrom physics_minefield.lab.config import ExperimentConfig\n"
@@ -373,6 +415,18 @@ def main() -> None:
         "median us per cycle",
         "Cost per cycle against network size",
     )
+
+    costs = training_step_costs(3000 if args.quick else 20000)
+    result["training_steps"] = costs
+    if costs is None:
+        print("\nstable-baselines3 not installed (pip install '.[baselines]'): PPO comparison skipped")
+    else:
+        print(
+            f"\ntraining step, PPO (defaults) against DA, {costs['steps']} steps each: "
+            f"PPO {costs['ppo_us_per_step']:.0f} us "
+            f"({costs['ppo_agent_us_per_step']:.0f} us agent), DA {costs['da_us_per_step']:.1f} us "
+            f"({costs['da_agent_us_per_step']:.1f} us agent): {costs['ppo_over_da_agent']:.0f}x"
+        )
 
     print("\nenvironment")
     result["env"] = env_costs(repeats)

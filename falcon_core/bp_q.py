@@ -1,4 +1,4 @@
-"""The paper's baseline: Q-learning with a small backpropagation network (SPEC section 2)."""
+"""The paper's baseline: Q-learning with a small backpropagation network (IJCAI 2007, section 4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""TD-FALCON: a fusion ART network that learns Q values by temporal differences (SPEC section 2).
+"""TD-FALCON: a fusion ART network that learns Q values by temporal differences (docs/method.md, section 2).
 
 Actions are chosen by direct code access (DA: one search over the nodes whatever the number
 of actions, the paper's method) or by action enumeration (AE: one look-up per action, in

@@ -1,7 +1,7 @@
 """Minefield layouts: the grid geometry, drawing a new field per trial, and hand-given layouts.
 
 Cells are integer (x, y), x to the right and y downward; headings 0..7 run clockwise from
-north (0 = N = decreasing y, 2 = E), as in SPEC section 3.
+north (0 = N = decreasing y, 2 = E).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def octant(dx: float, dy: float) -> int:
 
 
 def start_heading(vehicle: Cell, target: Cell) -> int:
-    """The octant toward the target, with diagonals snapped to N or S (SPEC section 3)."""
+    """The octant toward the target, with diagonals snapped to N or S (the paper's task)."""
     heading = octant(target[0] - vehicle[0], target[1] - vehicle[1])
     if heading in (1, 7):
         return 0

@@ -2,8 +2,8 @@
 
 A sonar reading is ``1/d`` with ``d`` the distance to the first mine or wall counted in moves
 along the ray. With ``L`` the length of one move in that direction and ``h`` the hit distance,
-the grid-faithful mode uses ``d = ceil(h / L)`` (exactly the reference code's cell counts);
-the continuous mode uses ``d = max(h / L, 1)``, capped at ``max_range`` moves.
+the grid-faithful mode uses ``d = ceil(h / L)`` (the cell counts of the grid task: an adjacent
+obstacle reads 1); the continuous mode uses ``d = max(h / L, 1)``, capped at ``max_range`` moves.
 """
 
 from __future__ import annotations

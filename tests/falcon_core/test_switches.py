@@ -1,4 +1,4 @@
-"""Each direct-code-access switch of SPEC section 5 changes what it should, on hand-built networks."""
+"""Each switch of direct code access changes what it should, on hand-built networks."""
 
 import numpy as np
 import pytest

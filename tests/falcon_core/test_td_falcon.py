@@ -263,7 +263,7 @@ def test_unbounded_rule():
 
 
 def test_paper_preset_is_exactly_spec_section_2():
-    """Every value of the paper preset as SPEC section 2 gives it; no section-5 switch leaks in."""
+    """Every value of the paper preset as the paper gives them (docs/method.md); no switch of the default leaks in."""
     p = TDFalcon(13, n_actions=5, preset="paper").params
     assert p.alpha == (0.1, 0.001, 0.001) and p.beta == (1.0, 1.0, 1.0)
     assert p.gamma == pytest.approx((1 / 3, 1 / 3, 1 / 3)) and p.rho == (0.25, 0.2, 0.5)
