@@ -90,28 +90,24 @@ class MinefieldWorld:
         self.space.step(SETTLE_STEP)  # lets pymunk drop contacts of the old pose (else no new begin)
         self.contacts.clear()
 
-    def sweep_move(self, destination: tuple[float, float], duration: float = 1.0) -> tuple[float, float] | None:
+    def sweep_move(self, destination: tuple[float, float], duration: float = 1.0) -> None:
         """Move the vehicle to ``destination`` in one physics step, stopping just inside the first mine.
 
-        Returns the first contact point of the vehicle's centre, or None if the path is free.
         The contact itself is reported by pymunk's callback during the step.
         """
         x0, y0 = self._position
         x1, y1 = float(destination[0]), float(destination[1])
         hit = self.space.segment_query_first(self._position, (x1, y1), self.vehicle_radius, MINES_ONLY)
-        contact = None
         if hit is not None:
             length = math.hypot(x1 - x0, y1 - y0)
             fraction = min(1.0, hit.alpha + PENETRATION / length) if length > 0 else 1.0
             x1, y1 = x0 + (x1 - x0) * fraction, y0 + (y1 - y0) * fraction
-            contact = (float(hit.point.x), float(hit.point.y))
         self.body.velocity = ((x1 - x0) / duration, (y1 - y0) / duration)
         self.space.step(duration)
         self.body.velocity = (0.0, 0.0)
         self._position = (x1, y1)
         self.body.position = self._position
         self.space.reindex_shapes_for_body(self.body)
-        return contact
 
     def drive(self, velocity: tuple[float, float], duration: float) -> None:
         """Drive the vehicle at ``velocity`` (cells/s) for one physics step of ``duration`` seconds."""
