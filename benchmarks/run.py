@@ -14,13 +14,15 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig, resolved_params
 from physics_minefield.lab.recording import VideoSettings, episode_frames, play_episode
 from physics_minefield.lab.stats import summarize
 from physics_minefield.lab.storage import atomic_write_json, versions
@@ -137,7 +139,7 @@ def artlib_cost(nodes: int, data: list[tuple], repeats: int) -> dict | None:
     }
 
 
-def stepper(env, rng: np.random.Generator):  # noqa: ANN001, ANN201 - a gymnasium env; returns a callable
+def stepper(env: gym.Env, rng: np.random.Generator) -> Callable[[], None]:
     """A function that makes one step of ``env`` with pre-drawn random choices, resetting at episode ends."""
     state = {"info": env.reset(seed=0)[1], "i": 0}
     picks = rng.integers(0, 1 << 30, size=1 << 16)
@@ -187,7 +189,7 @@ def render_costs(frames: int) -> dict:
 TRAINED = {
     # label: (agent kind, keyword arguments of the agent)
     "DA robust": ("da", {}),
-    "DA paper": ("da", {"preset": "paper", "complement_state": (0, 1, 2, 3, 4)}),
+    "DA paper": ("da", {"preset": "paper"}),
     "AE shared pass": ("ae", {}),
     "AE literal": ("ae", {"enumeration": "literal"}),
     "BP": ("bp", {}),
@@ -202,18 +204,24 @@ def trained_run(label: str, trials: int, backend: str = "auto") -> dict:
     if kind == "bp":
         agent = BPQLearner(13, 5, seed=agent_seed, backend=backend)
     else:
+        # the parameters the lab resolves (the minefield's sonar complement-coded under paper and reference)
+        params = resolved_params(kind, {k: v for k, v in kwargs.items() if k != "enumeration"}, config.env)
         selection = "direct" if kind == "da" else "enumerate"
-        agent = TDFalcon(13, n_actions=5, selection=selection, seed=agent_seed, backend=backend, **kwargs)
+        enumeration = kwargs.get("enumeration", "shared")
+        agent = TDFalcon(
+            13, n_actions=5, selection=selection, seed=agent_seed, backend=backend, enumeration=enumeration, **params
+        )
     start = time.perf_counter()
     records, trained = run_trials(config, 0, agent=agent)
     seconds = time.perf_counter() - start
     late = records[-min(1000, trials) :]
+    nodes = trained.n_nodes  # the trained size (the kernel-only measurement goes on learning)
     kernel_us = kernel_cost(trained) if kind != "bp" and trained.backend == "compiled" else None
     return {
         "backend": trained.backend,
         "kernel_us_median": kernel_us,
         "seconds": seconds,
-        "nodes": trained.n_nodes,
+        "nodes": nodes,
         "success_late": summarize(late)["success"],
         "cycle_us_median": float(np.median([float(r["us_cycle"]) for r in late])),
         "agent_us_median": float(np.median([float(r["us_agent"]) for r in late])),
@@ -293,12 +301,16 @@ def training_step_costs(steps: int) -> dict | None:
 
 
 def peak_memory(trials: int) -> dict:
+    """Peak resident memory of a DA run in a fresh interpreter (VmHWM: ru_maxrss would carry this
+    process's peak across exec)."""
     code = (
-        "import resource, sys\nfrom physics_minefield.lab.config import ExperimentConfig\n"
+        "from physics_minefield.lab.config import ExperimentConfig\n"
         "from physics_minefield.lab.trials import run_trials\n"
-        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "def hwm():\n"
+        "    return next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM'))\n"
+        "before = hwm()\n"
         f"run_trials(ExperimentConfig(agent='da', trials={trials}), 0)\n"
-        "print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "print(before, hwm())"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     before, after = (int(v) for v in result.stdout.split())

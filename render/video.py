@@ -117,7 +117,7 @@ class VideoWriter:
         if self._sink is not None:
             try:
                 self._sink.close() if self.suffix == ".mp4" else self._sink.release()
-            except Exception:  # noqa: BLE001 - the encoder may already be broken; the file goes anyway
+            except (OSError, RuntimeError, ValueError):  # the encoder may already be broken; the file goes anyway
                 pass
             self._sink = None
         self._tmp.unlink(missing_ok=True)

@@ -14,7 +14,7 @@ def make_env(config: ExperimentConfig) -> gym.Env:
     return environment_class(config.env.kind)(**config.env.arguments())
 
 
-def make_agent(config: ExperimentConfig, seed: int, env) -> TDFalcon | BPQLearner:  # noqa: ANN001
+def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | BPQLearner:
     """The agent a configuration describes, sized for ``env``."""
     state_dim = int(env.observation_space.shape[0])
     params = resolved_params(config.agent, config.params, config.env)
@@ -29,7 +29,7 @@ def make_agent(config: ExperimentConfig, seed: int, env) -> TDFalcon | BPQLearne
     return TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
 
 
-def to_env_action(env, action):  # noqa: ANN001, ANN201
+def to_env_action(env: gym.Env, action: object) -> object:
     """Map an agent's action to the environment's: continuous [0, 1] vectors onto the Box bounds."""
     if hasattr(env.action_space, "n"):
         return action
@@ -37,7 +37,7 @@ def to_env_action(env, action):  # noqa: ANN001, ANN201
     return (low + (high - low) * np.asarray(action)).astype(np.float32)
 
 
-def to_agent_action(env, action):  # noqa: ANN001, ANN201
+def to_agent_action(env: gym.Env, action: object) -> object:
     """The inverse of ``to_env_action``."""
     if hasattr(env.action_space, "n"):
         return action
