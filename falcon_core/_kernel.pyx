@@ -276,6 +276,8 @@ cdef class Kernel:
     cdef double* x2
     cdef double* ones2
     cdef double* mask2
+    cdef double* proposed  # the coded action a candidate proposes (continuous verification)
+    cdef const double* searched  # the state of the direct-access search under way
     cdef double x3[2]
     cdef double greedy3[2]
     cdef double q_of[64]  # the look-ups of one decision, by action
@@ -329,12 +331,13 @@ cdef class Kernel:
         self.terminal_direct = p["terminal"] == "direct"
         self.terminal_reward = p["terminal"] == "bootstrap"
         self.literal = False
-        self.inputs = np.zeros(2 * self.d1 + 3 * self.d2)
+        self.inputs = np.zeros(2 * self.d1 + 4 * self.d2)
         self.x1 = _data(self.inputs)
         self.y1 = self.x1 + self.d1
         self.x2 = self.y1 + self.d1
         self.ones2 = self.x2 + self.d2
         self.mask2 = self.ones2 + self.d2
+        self.proposed = self.mask2 + self.d2
         for k in range(self.d2):
             self.ones2[k] = 1.0
         self.greedy3[0] = 1.0
@@ -480,9 +483,16 @@ cdef class Kernel:
 
     cdef bint confirmed(self, int j, Py_ssize_t slot):
         """Verification: the look-up of the action node j proposes is at least its Q minus the margin."""
-        cdef int a, best = 0
-        cdef double value, top = -INFINITY
+        cdef int a, best = 0, i
+        cdef double value, top = -INFINITY, centre
         cdef double* row = self.w2 + j * self.d2
+        if self.continuous:  # the steering it proposes is its box centre
+            for i in range(self.action_dim):
+                centre = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
+                centre = 0.0 if centre < 0.0 else (1.0 if centre > 1.0 else centre)
+                self.proposed[i] = centre
+                self.proposed[self.action_dim + i] = 1.0 - centre
+            return self.q_coded(self.searched, self.proposed, -1) >= self.readout(j) - self.verify_margin
         for a in range(self.n_actions):
             value = row[a] * self.mask2[a]
             if value > top:
@@ -549,6 +559,7 @@ cdef class Kernel:
             s.ok[j] = ok
         if verify and self.verify:
             self.forget_lookups()
+            self.searched = x
             return self.search(s, slot, VERIFY_RESET if self.verify_tracking else VERIFY_EXCLUDE, False, &unused)
         return self.search(s, slot, NO_VERIFY, False, &unused)
 
@@ -771,7 +782,7 @@ cdef class Kernel:
                         o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
                     return out
             return rng.random(self.action_dim)
-        j = self.direct_search(self.x1, False, False, True)
+        j = self.direct_search(self.x1, False, True, True)
         if j == self.n:
             self.last_q = self.initial_q
             return rng.random(self.action_dim)

@@ -138,11 +138,6 @@ class FalconParameters:
                         f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
                         f"direct-access search): set {name}=None, or use selection='direct'"
                     )
-        if continuous and self.verify_margin is not None:
-            raise ParameterError(
-                f"verify_margin={self.verify_margin!r} has no effect with continuous actions (verification looks up "
-                "the proposed discrete action's Q): set verify_margin=None"
-            )
         if not continuous and (self.action_learning != "widen" or self.explore_spread is not None):
             name = "action_learning" if self.action_learning != "widen" else "explore_spread"
             raise ParameterError(f"{name}={getattr(self, name)!r} has no effect with discrete actions: leave it unset")

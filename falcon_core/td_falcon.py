@@ -311,7 +311,7 @@ class TDFalcon(DiscreteAgent):
         return int(self._argmax_random(row))
 
     def _act_continuous(self, x1: np.ndarray) -> np.ndarray:
-        j = self._direct_search(x1, None, verify=False, floor=True)
+        j = self._direct_search(x1, None, verify=self.params.verify_margin is not None, floor=True)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self.rng.random(self.action_dim)
@@ -342,9 +342,13 @@ class TDFalcon(DiscreteAgent):
             choice[known_bad] = -np.inf
             ok &= ~known_bad
         if verify and n > 0:
-            q_of_action = self._q_all(x1, valid)
-            proposed = np.argmax(art.weights(ACTION)[:n] * valid, axis=1)
-            confirmed = q_of_action[proposed] >= self._readout()[:n] - p.verify_margin
+            if self.continuous:  # the Q of the steering each node proposes (its box centre), looked up
+                proposed = [self.art.code(ACTION, self._box_centre(row)) for row in art.weights(ACTION)[:n]]
+                q_of_proposed = np.array([self._q_coded(x1, x2) for x2 in proposed])
+            else:
+                q_of_action = self._q_all(x1, valid)
+                q_of_proposed = q_of_action[np.argmax(art.weights(ACTION)[:n] * valid, axis=1)]
+            confirmed = q_of_proposed >= self._readout()[:n] - p.verify_margin
             if p.verify_tracking:
                 ok[:n] &= confirmed
             else:

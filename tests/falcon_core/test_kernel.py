@@ -61,6 +61,7 @@ SWITCHES = {
     "sarsa-free": dict(preset="paper", td_rule="sarsa"),
     "bound-both": dict(preset="robust", bound="both"),
     "continuous-better-spread": dict(preset="continuous", action_dim=1, action_learning="better", explore_spread=0.1),
+    "continuous-verification": dict(preset="continuous", action_dim=1, verify_margin=0.1),
 }
 
 

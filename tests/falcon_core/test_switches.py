@@ -159,3 +159,18 @@ def test_exploration_around_the_winner_stays_near_its_action(backend):
     assert abs(draws.mean() - 0.30) < 0.02 and 0.03 < draws.std() < 0.07
     uniform = one_steering_node(backend, epsilon_start=1.0, epsilon_floor=1.0)
     assert np.array([uniform.act(s)[0] for _ in range(300)]).std() > 0.2
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low(backend):
+    """Node 0 (general, Q 1) proposes 0.2; the look-up of 0.2 lands on node 1 (specific, Q 0): node 0 is reset."""
+    w1 = np.array([[0.2, 0.2], [0.4, 0.4], [1.0, 1.0]])  # node 0 holds the states 0.2-0.8, node 1 those 0.4-0.6
+    w2 = np.array([[0.2, 0.8], [0.2, 0.8], [1.0, 1.0]])  # both steer 0.2
+    w3 = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    winners = {}
+    for margin in (None, 0.25, 1.0):
+        agent = TDFalcon(1, action_dim=1, seed=0, preset="continuous", verify_margin=margin, backend=backend)
+        agent.art.set_weights([w1, w2, w3])
+        agent.act(np.array([0.5]), explore=False)
+        winners[margin] = agent.last_decision.node
+    assert winners[None] == 0 and winners[0.25] != 0 and winners[1.0] == 0
