@@ -258,6 +258,10 @@ class TDFalcon(DiscreteAgent):
         counts[: len(self._wins)] = self._wins[: self.art.n_nodes]
         return counts
 
+    def restore_wins(self, counts: np.ndarray) -> None:
+        """Set the per-node win counts back to ``counts`` (after decisions that should not count)."""
+        self._wins = [int(c) for c in counts]
+
     def rules(
         self,
         feature_names: Sequence[str] = (),

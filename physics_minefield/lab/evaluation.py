@@ -24,10 +24,12 @@ def evaluation_seed(config: ExperimentConfig, run: int) -> int:
 def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, seed: int) -> dict:
     """Rates of each outcome, normalized steps and microseconds per decision over ``episodes`` fresh fields.
 
-    The agent is left as it was: it does not learn, and its random state (used for ties) is restored.
+    The agent is left as it was: it does not learn, and its random state (used for ties) and its
+    count of decisions won per node are restored.
     """
     env = make_env(config)
     saved = agent.rng.bit_generator.state
+    wins = agent.wins.copy() if hasattr(agent, "wins") else None
     records, explored, decision_ns, decisions = [], 0, 0, 0
     clock = time.perf_counter_ns
     obs, info = env.reset(seed=seed)
@@ -49,6 +51,8 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
             )
     finally:
         agent.rng.bit_generator.state = saved
+        if wins is not None:
+            agent.restore_wins(wins)
     outcomes = [r["outcome"] for r in records]
     return {
         "episodes": episodes,
