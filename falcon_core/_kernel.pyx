@@ -382,9 +382,7 @@ cdef class Kernel:
         return True
 
     cdef bint load_action(self, object action, double* out, int* index):
-        """A discrete action (an integer) or a continuous one (a float64 vector in [0, 1], complement-coded)."""
-        cdef cnp.ndarray array
-        cdef double* d
+        """A discrete action (an integer) or a continuous one (a vector in [0, 1], complement-coded)."""
         cdef int i
         cdef long a
         if not self.continuous:
@@ -397,19 +395,10 @@ cdef class Kernel:
             for i in range(self.d2):
                 out[i] = 1.0 if i == a else 0.0
             return True
-        if not isinstance(action, cnp.ndarray):
+        if not load_unit_vector(action, out, self.action_dim):
             return False
-        array = <cnp.ndarray> action
-        if cnp.PyArray_TYPE(array) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(array) != 1:
-            return False
-        if array.shape[0] != self.action_dim or not cnp.PyArray_ISCARRAY_RO(array):
-            return False
-        d = <double*> cnp.PyArray_DATA(array)
         for i in range(self.action_dim):
-            if not (d[i] >= 0.0 and d[i] <= 1.0):
-                return False
-            out[i] = d[i]
-            out[self.action_dim + i] = 1.0 - d[i]
+            out[self.action_dim + i] = 1.0 - out[i]
         index[0] = -1
         return True
 

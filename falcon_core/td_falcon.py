@@ -149,7 +149,7 @@ class TDFalcon(DiscreteAgent):
             action = self._act_numpy(state, mask, explore)
             node = self._decision.node
         if node is not None and node >= 0:
-            if node >= len(self._wins):  # nodes written through art.set_weights
+            if node >= len(self._wins):  # nodes committed since the last count
                 self._wins += [0] * (self.art.n_nodes - len(self._wins))
             self._wins[node] += 1
         return action
@@ -200,8 +200,6 @@ class TDFalcon(DiscreteAgent):
             q_new = self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
         else:
             q_new = self._learn_numpy(state, action, reward, next_state, done, next_mask, next_action)
-        if len(self._wins) < self.art.n_nodes:
-            self._wins += [0] * (self.art.n_nodes - len(self._wins))
         return q_new
 
     def _learn_numpy(
@@ -297,10 +295,11 @@ class TDFalcon(DiscreteAgent):
                 raise ParameterError(f"rule {index}: its action does not fit this agent's action channel")
             check_rule(rule, index, self.state_dim, complement, None if self.continuous else self.n_actions)
         rows = [rule_weights(r, self.state_dim, complement, self.n_actions, self.action_dim) for r in rules]
+        counts = [int(c) for c in self.wins]  # one per node already there
         old = [np.array(self.art.weights(k)) for k in range(3)]
         new = [np.vstack([old[k][:-1], *[row[k][None, :] for row in rows], old[k][-1:]]) for k in range(3)]
         self.art.set_weights(new)
-        self._wins += [0] * len(rows)
+        self._wins = counts + [0] * len(rows)
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
