@@ -10,6 +10,11 @@
 - ``reference``: action enumeration as in the authors' released simulator: choice parameters
   0.1, the reward channel left out of the learning choice, look-ups without vigilance.
 - ``continuous``: direct code access over a continuous action channel.
+- ``noisy``: the defaults with slow learning of the state field (beta 0.2) and containment 0.97,
+  for learning from noisy sensors: one misread sample moves a node's state box a fifth of the
+  way instead of all of it, and a state must lie well inside a box to be governed by it. Chosen
+  on seed group 0 of the minefield under Gaussian sonar noise of half a cell; it costs some
+  reliability on clean sensors (measured in docs/results.md).
 
 A preset is only a dict of values; every entry can also be set on its own.
 """
@@ -42,6 +47,7 @@ PRESETS = MappingProxyType(
             }
         ),
         "continuous": MappingProxyType({"rho": (0.3, 0.95, 0.75), "terminal": "bootstrap"}),
+        "noisy": MappingProxyType({"beta": (0.2, 1.0, 1.0), "containment": 0.97}),
     }
 )
 

@@ -142,10 +142,12 @@ def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[
     require_baselines()
     from sb3_contrib import MaskablePPO
     from stable_baselines3 import DQN, PPO
+    from stable_baselines3.common.logger import Logger
 
     algorithm = {"ppo": PPO, "dqn": DQN, "maskable-ppo": MaskablePPO}[config.agent]
     timed = TimedEnv(make_env(config))
     model = algorithm("MlpPolicy", timed, seed=env_seed, verbose=0, device="cpu")
+    model.set_logger(Logger(None, []))  # no log folder: the library's default makes one in the temp folder per run
     agent = PolicyAgent(model, config.agent == "maskable-ppo", int(timed.observation_space.shape[0]))
     recorder = _episode_recorder(config.trials, run, timed, agent.n_nodes)
     model.learn(total_timesteps=config.trials * config.env.max_steps, callback=recorder)

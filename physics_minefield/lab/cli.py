@@ -130,9 +130,10 @@ def _experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: 
     group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
 
 
-def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True) -> None:
+def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True, world: bool = True) -> None:
     env = parser.add_argument_group("environment")
-    env.add_argument("--env", choices=ENVS, help="discrete (Minefield-v0) or continuous (default discrete)")
+    if world:
+        env.add_argument("--env", choices=ENVS, help="discrete (Minefield-v0) or continuous (default discrete)")
     env.add_argument("--size", type=int, help="cells a side (default 16)")
     env.add_argument("--mines", type=int, help="mines (default 10)")
     if not fields:
@@ -141,14 +142,17 @@ def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bo
     env.add_argument("--reward", choices=("delayed", "immediate"), help="reward scheme (default delayed)")
     if noise:
         env.add_argument("--noise", metavar="SPEC", help="sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1")
-    env.add_argument("--sonar", choices=("grid", "continuous"), help="discrete world: sonar rounding (default grid)")
-    env.add_argument("--controller", choices=("steering", "moves"), help="continuous world (default steering)")
+    if world:
+        env.add_argument(
+            "--sonar", choices=("grid", "continuous"), help="discrete world: sonar rounding (default grid)"
+        )
+        env.add_argument("--controller", choices=("steering", "moves"), help="continuous world (default steering)")
     env.add_argument("--bearing", choices=("octant", "fine", "continuous"), help="continuous world (default octant)")
 
 
 def _agent_options(parser: argparse.ArgumentParser) -> None:
     params = parser.add_argument_group("agent parameters (TD-FALCON; --param for any other)")
-    params.add_argument("--preset", help="paper, robust, reference or continuous (default: by agent and world)")
+    params.add_argument("--preset", help="paper, robust, reference, continuous or noisy (default: by agent and world)")
     for name in ("alpha", "beta", "gamma", "rho"):
         params.add_argument(f"--{name}", type=_triple, metavar="S,A,R", help=f"{name} per channel")
     for name in _FLOAT_PARAMS:
@@ -219,6 +223,7 @@ TRAIN = {"agent": "da", "trials": 3000, "runs": 1}
 REPRODUCE = {"trials": 3000, "runs": 10}
 ABLATION = {"agent": "da", "trials": 3000, "runs": 10}
 SWEEP = {"trials": 3000, "runs": 5}
+CONTINUOUS = {"trials": 3000, "runs": 5}
 VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
 
 
@@ -268,6 +273,15 @@ def _cmd_ablation(args: argparse.Namespace) -> None:
     print(ablation(args.out, config, groups=args.seed_groups, execution=_execution(args)))
 
 
+def _cmd_continuous(args: argparse.Namespace) -> None:
+    from physics_minefield.lab.studies.continuous import continuous_study
+
+    args.env = "continuous"  # the study's world; each arm sets its controller
+    config = build_config(args, CONTINUOUS, study=True)
+    text = continuous_study(args.out, config, args.baselines, groups=args.seed_groups, execution=_execution(args))
+    print(text)
+
+
 def _cmd_sweep(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.noise_sweep import noise_sweep
 
@@ -278,7 +292,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     rows = noise_sweep(
         args.out,
         build_config(args, SWEEP, study=True),
-        agents=_labels(args.agents, AGENTS, "--agents"),
+        agents=AGENTS if args.agents is None else tuple(a.strip() for a in args.agents.split(",")),
         model=args.noise_model,
         levels=levels,
         protocol=args.protocol,
@@ -394,11 +408,21 @@ def parser() -> argparse.ArgumentParser:
     _env_options(p)
     _run_options(p)
 
+    p = command(
+        "continuous",
+        "continuous motion: DA steering, DA driving the five moves, and PPO, in the same physics",
+        _cmd_continuous,
+    )
+    _experiment_options(p, CONTINUOUS, agent=False)
+    _env_options(p, world=False)
+    _run_options(p)
+    p.add_argument("--baselines", action="store_true", help="add PPO with the steering action and with the five moves")
+
     p = command("noise-sweep", "success and nodes against the level of one sensor-noise model", _cmd_sweep)
     _experiment_options(p, SWEEP, agent=False)
     _env_options(p, noise=False)
     _run_options(p)
-    p.add_argument("--agents", help="comma-separated agents (default da,ae,bp)")
+    p.add_argument("--agents", help="comma-separated: da, ae, bp, or da:PRESET such as da:noisy (default da,ae,bp)")
     p.add_argument("--noise-model", default="sonar_gauss", help="the noise model swept (default sonar_gauss)")
     p.add_argument("--levels", default="0,0.25,0.5,1,2", help="its levels (default 0,0.25,0.5,1,2)")
     p.add_argument(

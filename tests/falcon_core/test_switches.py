@@ -174,3 +174,18 @@ def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low
         agent.act(np.array([0.5]), explore=False)
         winners[margin] = agent.last_decision.node
     assert winners[None] == 0 and winners[0.25] != 0 and winners[1.0] == 0
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_the_noisy_preset_moves_a_state_box_a_fifth_of_the_way_toward_a_new_sample(backend):
+    """Slow state learning (beta 0.2): one misread sample cannot stretch a node's box all the way to it."""
+    lows = {}
+    for preset in ("robust", "noisy"):
+        agent = TDFalcon(2, n_actions=2, preset=preset, seed=0, backend=backend)
+        agent.learn([0.5, 0.5], 0, 1.0, [0.5, 0.5], True)  # commits node 0 at the point (0.5, 0.5), Q 1
+        agent.learn([0.0, 0.5], 0, 1.0, [0.0, 0.5], True)  # the same outcome from a state outside its box
+        assert agent.n_nodes == 1
+        lows[preset] = agent.art.weights(0)[0].copy()
+    np.testing.assert_allclose(lows["robust"], [0.0, 0.5, 0.5, 0.5])  # fast learning: the box reaches 0
+    np.testing.assert_allclose(lows["noisy"], [0.4, 0.5, 0.5, 0.5])  # a fifth of the way: 0.5 -> 0.4
+    assert agent.params.containment == 0.97

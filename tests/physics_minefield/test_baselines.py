@@ -84,3 +84,19 @@ def test_the_scripted_rule_reaches_the_target_on_nearly_every_field():
     """Follow the bearing, skip masked moves, never step toward a reading of 1: an upper reference."""
     result = greedy_evaluation(ScriptedAgent(13), ExperimentConfig(agent="scripted", env=EnvConfig()), 300, 5)
     assert result["success"] >= 0.97 and result["explored"] == 0
+
+
+@pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
+def test_ppo_trains_on_continuous_steering_and_leaves_no_log_folder_behind(tmp_path, monkeypatch):
+    """PPO with the Box action of MinefieldContinuous-v0; Stable-Baselines3 would make a log folder per run in
+    the temp folder unless given a logger of its own."""
+    import tempfile
+
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    out = tmp_path / "ppo"
+    args = ["train", "--agent", "ppo", "--env", "continuous", "--trials", "6", "--size", "6", "--mines", "2"]
+    assert main([*args, "--evaluation-episodes", "3", "--out", str(out), "--quiet"]) == 0
+    assert len((out / "trials.csv").read_text().splitlines()) == 1 + 6
+    assert list(temp.iterdir()) == []

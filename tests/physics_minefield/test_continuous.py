@@ -151,3 +151,24 @@ def test_trained_continuous_da_beats_random_steering():
     random_rate = rate(lambda obs: rng.uniform(-1, 1, 1).astype(np.float32))
     trained_rate = rate(lambda obs: to_env_action(env, agent.act(obs, explore=False)))
     assert trained_rate >= random_rate + 0.25 and summarize(records[-100:])["success"] > random_rate
+
+
+def test_the_continuous_study_runs_every_arm_in_the_continuous_world_with_its_controller(tmp_path):
+    import json
+
+    from physics_minefield.lab.executors import Execution
+    from physics_minefield.lab.studies.continuous import ARMS, continuous_study
+    from physics_minefield.lab.studies.reproduce import folder_name
+
+    base = ExperimentConfig(trials=6, runs=1, evaluation_episodes=2, env=EnvConfig(size=6, n_mines=2))
+    text = continuous_study(tmp_path, base, execution=Execution(progress=False))
+    for label, (agent, controller, params) in ARMS.items():
+        assert f"| {label} |" in text
+        config = json.loads((tmp_path / folder_name(label) / "config.json").read_text())["config"]
+        assert (config["agent"], config["env"]["kind"], config["env"]["controller"]) == (
+            agent,
+            "continuous",
+            controller,
+        )
+        assert config["params"] == params
+    assert (tmp_path / "continuous.md").read_text() == text

@@ -106,3 +106,40 @@ def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protoc
     noise_sweep(tmp_path, base, **spec, execution=Execution(progress=True))
     assert "finished before, skipped" in capsys.readouterr().err
     assert all(p.stat().st_mtime_ns == t for p, t in before.items())
+
+
+def test_the_sweep_takes_a_tdfalcon_preset_as_an_agent_and_refuses_bad_ones(tmp_path):
+    """``da:noisy`` is DA under the ``noisy`` preset, written beside plain DA with its own label."""
+    import json
+
+    from falcon_core import ParameterError
+
+    base = ExperimentConfig(trials=10, runs=1, seed=0, evaluation_episodes=0)
+    rows = noise_sweep(tmp_path, base, agents=("da", "da:noisy"), levels=(0.5,), execution=Execution(progress=False))
+    assert sorted(r["agent"] for r in rows) == ["da", "da:noisy"]
+    config = json.loads((tmp_path / "da-noisy-0.5" / "config.json").read_text())["config"]
+    assert config["params"] == {"preset": "noisy"} and config["env"]["noise"] == "sonar_gauss=0.5"
+    for bad, protocol in (
+        ("bp:noisy", None),
+        ("da:nosuch", None),
+        ("xyz", None),
+        ("scripted", "train-clean-test-noisy"),
+    ):
+        with pytest.raises(ParameterError, match="preset|agents"):
+            noise_sweep(
+                tmp_path / bad,
+                base,
+                agents=(bad,),
+                levels=(0.0,),
+                **({"protocol": protocol} if protocol else {}),
+                execution=Execution(progress=False),
+            )
+        assert not (tmp_path / bad).exists()
+
+
+def test_the_scripted_rule_runs_in_the_sweep_and_loses_success_to_noise(tmp_path):
+    """The rule never moves toward a reading of 1: clean it rarely meets a mine, at sigma 2 it often does."""
+    base = ExperimentConfig(trials=300, runs=1, seed=0, evaluation_episodes=0)
+    rows = noise_sweep(tmp_path, base, agents=("scripted",), levels=(0.0, 2.0), execution=Execution(progress=False))
+    success = {float(r["level"]): float(r["success"]) for r in rows}
+    assert success[0.0] > 0.95 and success[2.0] < success[0.0] - 0.1

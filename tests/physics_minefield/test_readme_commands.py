@@ -31,6 +31,7 @@ TINY = {  # options added to each command so that it finishes in seconds
         "--test-episodes",
         "2",
     ],
+    "continuous": ["--trials", "6", "--runs", "1", "--size", "6", "--mines", "2", "--evaluation-episodes", "2"],
     "video": ["--trials", "8", "--px", "64", "--size", "6", "--mines", "2"],
     "rules-study": ["--trials", "12", "--runs", "1", "--evaluation-episodes", "3"],
     "demo": ["--trials", "20", "--episodes", "1"],

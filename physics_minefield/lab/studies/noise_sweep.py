@@ -2,7 +2,8 @@
 
 Protocols: ``train-noisy`` trains and measures each agent with the noise on (success over
 the last trials of each run); ``train-clean-test-noisy`` trains once without noise, then
-measures each trained agent greedily on noisy fields.
+measures each trained agent greedily on noisy fields. An agent is ``da``, ``ae`` or ``bp`` with
+its default parameters, or TD-FALCON under a named preset: ``da:noisy``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import sys
 from pathlib import Path
 
 from falcon_core import ParameterError, load_agent
-from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
+from falcon_core.presets import preset_values
+from physics_minefield.lab.baselines import DEEP, require_baselines
+from physics_minefield.lab.config import AGENTS, BASELINES, EnvConfig, ExperimentConfig
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
@@ -23,6 +26,20 @@ from render.plots import plot_bands
 
 PROTOCOLS = ("train-noisy", "train-clean-test-noisy")
 SWEEP_COLUMNS = ("agent", "group", "level", "run", "success", "mine", "timeout", "nodes")
+
+
+def agent_spec(label: str) -> tuple[str, dict]:
+    """The agent and parameters a sweep label names: ``da``, ``ae``, ``bp``, a baseline, or ``da:PRESET``."""
+    agent, sep, preset = label.partition(":")
+    if agent not in AGENTS + BASELINES or (sep and agent not in ("da", "ae")):
+        raise ParameterError(
+            f"agents={label!r} is not allowed: expected da, ae, bp or a baseline ({', '.join(BASELINES)}), "
+            "or da:PRESET or ae:PRESET (a TD-FALCON preset)"
+        )
+    if not sep:
+        return agent, {}
+    preset_values(preset)
+    return agent, {"preset": preset}
 
 
 def _noise(model: str, level: float) -> str:
@@ -49,9 +66,14 @@ def noise_sweep(
         raise ParameterError(f"model={model!r} is not allowed: expected one of {', '.join(MODELS)}")
     if protocol not in PROTOCOLS:
         raise ParameterError(f"protocol={protocol!r} is not allowed: expected one of {', '.join(PROTOCOLS)}")
-    for a in agents:
-        if a not in AGENTS:
-            raise ParameterError(f"agents={a!r} is not allowed: expected some of {', '.join(AGENTS)}")
+    specs = {a: agent_spec(a) for a in agents}
+    untested = [a for a, (agent, _) in specs.items() if agent in BASELINES]
+    if untested and protocol != "train-noisy":
+        raise ParameterError(
+            f"agents={untested[0]!r} is not allowed with protocol={protocol!r}: the baselines run in train-noisy only"
+        )
+    if any(agent in DEEP for agent, _ in specs.values()):
+        require_baselines()
     if isinstance(test_episodes, bool) or not isinstance(test_episodes, int) or test_episodes < 1:
         raise ParameterError(f"test_episodes={test_episodes!r} is not allowed: expected an integer >= 1")
     low, high = MODELS[model]
@@ -63,12 +85,17 @@ def noise_sweep(
     cells = [(a, g) for a in agents for g in groups]
 
     def folder(a: str, g: int, name: str) -> Path:
+        name = name.replace(":", "-")
         return root / name if groups == (0,) else root / name / f"group-{g}"
+
+    def config_of(a: str, g: int) -> ExperimentConfig:
+        agent, params = specs[a]
+        return base.replace(agent=agent, params=params, seed_group=g)
 
     if protocol == "train-noisy":
         experiments = {
             f"{a} {level:g} [group {g}]": (
-                base.replace(agent=a, params={}, seed_group=g, env=_with_noise(base, _noise(model, level))),
+                config_of(a, g).replace(env=_with_noise(base, _noise(model, level))),
                 folder(a, g, f"{a}-{level:g}"),
             )
             for a, g in cells
@@ -83,14 +110,14 @@ def noise_sweep(
                     row = {"agent": a, "group": g, "level": level, "run": run, "success": success}
                     rows.append({**row, **_late_rates(trials_folder, run)})
     else:
-        trained = {
-            f"{a} [group {g}]": (base.replace(agent=a, params={}, seed_group=g), folder(a, g, f"{a}-clean"))
-            for a, g in cells
-        }
+        trained = {f"{a} [group {g}]": (config_of(a, g), folder(a, g, f"{a}-clean")) for a, g in cells}
         run_many(trained, execution)
         for (a, g), (config, trained_folder) in zip(cells, trained.values()):
             for level in levels:
-                cell = root / "test" / (f"{a}-{level:g}.csv" if groups == (0,) else f"{a}-{level:g}-group-{g}.csv")
+                name = a.replace(":", "-")
+                cell = (
+                    root / "test" / (f"{name}-{level:g}.csv" if groups == (0,) else f"{name}-{level:g}-group-{g}.csv")
+                )
                 if cell.exists() and not execution.force:
                     rows += [dict(r) for r in read_csv(cell)]
                     continue

@@ -1,0 +1,76 @@
+"""Continuous motion: DA steering against DA driving the five moves in the same physics, and PPO.
+
+Every arm runs in ``MinefieldContinuous-v0`` on the same seeds and the same episode budget;
+they differ in the controller (a steering angle or the five moves) and the agent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+from physics_minefield.lab.baselines import require_baselines
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.report import grouped, table
+from physics_minefield.lab.results import run_many
+from physics_minefield.lab.storage import atomic_write_text
+from physics_minefield.lab.studies.reproduce import folder_name
+
+#: label -> (agent, controller, agent parameters)
+ARMS = {
+    "DA steering (continuous preset)": ("da", "steering", {}),
+    "DA steering + verification d=0.25": ("da", "steering", {"verify_margin": 0.25}),
+    "DA five moves (default)": ("da", "moves", {}),
+    "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
+}
+#: the deep-RL arms (``--baselines``): PPO with the Box steering action, and with the five moves
+BASELINE_ARMS = {
+    "PPO steering": ("ppo", "steering", {}),
+    "PPO five moves": ("ppo", "moves", {}),
+}
+
+
+def continuous_study(
+    out: str | Path,
+    base: ExperimentConfig,
+    baselines: bool = False,
+    *,
+    groups: tuple[int, ...] = (0,),
+    execution: Execution = Execution(),
+) -> str:
+    """Run every arm (and the PPO arms with ``baselines``) into ``out``; write ``continuous.md``; return it."""
+    if baselines:
+        require_baselines()
+    arms = {**ARMS, **(BASELINE_ARMS if baselines else {})}
+    root = Path(out)
+    experiments = {
+        label: (
+            base.replace(
+                agent=agent,
+                params=params,
+                env=dataclasses.replace(base.env, kind="continuous", controller=controller),
+            ),
+            root / folder_name(label),
+        )
+        for label, (agent, controller, params) in arms.items()
+    }
+    summaries = run_many(grouped(experiments, groups), execution)
+    late = next(iter(summaries.values()))["late_trials"]
+    lines = [
+        f"# Continuous motion: {base.runs} runs x {base.trials} trials a seed group, seed {base.seed}, seed groups "
+        f"{list(groups)}; late = trials {base.trials - late + 1}-{base.trials}; greedy = "
+        f"{base.evaluation_episodes} fresh fields; nodes of PPO = its trainable parameters",
+        "",
+        *table(summaries, groups),
+        "",
+        "Each arm (agent, controller, parameters beyond its defaults):",
+        "",
+        *[f"- {label}: {agent}, {controller}, `{params}`" for label, (agent, controller, params) in arms.items()],
+    ]
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(root / "continuous.md", text)
+    if execution.progress:
+        print(f"wrote {root / 'continuous.md'}", file=sys.stderr)
+    return text
