@@ -134,7 +134,12 @@ class Executor:
                 signal.signal(signal.SIGTERM, previous)
 
     def _pool(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
-        pool = ProcessPoolExecutor(self.execution.workers, initializer=_watch_parent, initargs=(os.getpid(),))
+        # spawned, not forked: a forked worker inherits the parent's thread pools half-made (torch's,
+        # once a baseline has trained in the parent) and can hang in them
+        context = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(
+            self.execution.workers, mp_context=context, initializer=_watch_parent, initargs=(os.getpid(),)
+        )
         futures = {pool.submit(execute_run, c, r): label for label, c, r in tasks}
         given = set()
         try:
