@@ -22,6 +22,13 @@ from physics_minefield.lab.studies.reproduce import folder_name
 ARMS = {
     "DA steering (continuous preset)": ("da", "steering", {}),
     "DA steering + verification d=0.25": ("da", "steering", {"verify_margin": 0.25}),
+    "DA steering + direct terminal Q": ("da", "steering", {"terminal": "direct"}),
+    "DA steering + exploration around the winner (spread 0.1)": ("da", "steering", {"explore_spread": 0.1}),
+    "DA steering + better-action learning, action vigilance 0.8": (
+        "da",
+        "steering",
+        {"action_learning": "better", "rho": [0.3, 0.8, 0.75]},
+    ),
     "DA five moves (default)": ("da", "moves", {}),
     "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
 }
