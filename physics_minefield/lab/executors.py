@@ -64,7 +64,8 @@ class StopRequested(BaseException):
 class Execution:
     """How independent runs execute; passed by keyword to every study."""
 
-    workers: int = 1  # local worker processes, >= 1
+    workers: int = 1  # local worker processes, >= 1; started by spawn, so a script asking for more than one
+    #   needs the usual `if __name__ == "__main__":` guard around its entry point
     dask: str | None = None  # address of a Dask scheduler (the "cluster" extra), or None for local
     force: bool = False  # discard results of another configuration in the output folder
     progress: bool = True  # progress bars and notes on standard error
