@@ -422,7 +422,10 @@ def parser() -> argparse.ArgumentParser:
     _experiment_options(p, SWEEP, agent=False)
     _env_options(p, noise=False)
     _run_options(p)
-    p.add_argument("--agents", help="comma-separated: da, ae, bp, or da:PRESET such as da:noisy (default da,ae,bp)")
+    p.add_argument(
+        "--agents",
+        help="comma-separated: da, ae, bp, da:PRESET such as da:noisy, or a baseline (default da,ae,bp)",
+    )
     p.add_argument("--noise-model", default="sonar_gauss", help="the noise model swept (default sonar_gauss)")
     p.add_argument("--levels", default="0,0.25,0.5,1,2", help="its levels (default 0,0.25,0.5,1,2)")
     p.add_argument(

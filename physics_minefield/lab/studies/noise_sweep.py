@@ -3,7 +3,8 @@
 Protocols: ``train-noisy`` trains and measures each agent with the noise on (success over
 the last trials of each run); ``train-clean-test-noisy`` trains once without noise, then
 measures each trained agent greedily on noisy fields. An agent is ``da``, ``ae`` or ``bp`` with
-its default parameters, or TD-FALCON under a named preset: ``da:noisy``.
+its default parameters, TD-FALCON under a named preset (``da:noisy``), or, in train-noisy, a
+baseline (``scripted``, ``ppo``, ...).
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ def agent_spec(label: str) -> tuple[str, dict]:
         return agent, {}
     preset_values(preset)
     return agent, {"preset": preset}
+
+
+def _file_label(label: str) -> str:
+    """A sweep label as part of a file or folder name (``da:noisy`` -> ``da-noisy``)."""
+    return label.replace(":", "-")
 
 
 def _noise(model: str, level: float) -> str:
@@ -85,7 +91,7 @@ def noise_sweep(
     cells = [(a, g) for a in agents for g in groups]
 
     def folder(a: str, g: int, name: str) -> Path:
-        name = name.replace(":", "-")
+        name = _file_label(name)
         return root / name if groups == (0,) else root / name / f"group-{g}"
 
     def config_of(a: str, g: int) -> ExperimentConfig:
@@ -114,7 +120,7 @@ def noise_sweep(
         run_many(trained, execution)
         for (a, g), (config, trained_folder) in zip(cells, trained.values()):
             for level in levels:
-                name = a.replace(":", "-")
+                name = _file_label(a)
                 cell = (
                     root / "test" / (f"{name}-{level:g}.csv" if groups == (0,) else f"{name}-{level:g}-group-{g}.csv")
                 )
