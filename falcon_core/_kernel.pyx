@@ -252,6 +252,8 @@ cdef class Kernel:
     cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
     cdef bint better_actions  # continuous: a node adopts a better action and keeps its own otherwise
     cdef double explore_spread  # continuous: explore around the winner's action (0: uniformly)
+    cdef bint use_blend  # continuous: act on the Q-weighted mean of the actions of the nodes near the winner
+    cdef double blend_margin
     cdef bint terminal_reward
     cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
     # the network (FusionART's arrays)
@@ -327,6 +329,8 @@ cdef class Kernel:
         self.bound = ("upper", "both", "none").index(p["bound"])
         self.better_actions = p["action_learning"] == "better"
         self.explore_spread = 0.0 if p["explore_spread"] is None else p["explore_spread"]
+        self.use_blend = p["blend_margin"] is not None
+        self.blend_margin = p["blend_margin"] if self.use_blend else 0.0
         self.sarsa = p["td_rule"] == "sarsa"
         self.terminal_direct = p["terminal"] == "direct"
         self.terminal_reward = p["terminal"] == "bootstrap"
@@ -783,7 +787,38 @@ cdef class Kernel:
         for i in range(self.action_dim):
             o[i] = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
             o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
+        if self.use_blend:
+            self.blend(j, o)
         return out
+
+    cdef void blend(self, int j, double* o):
+        """Replace the winner j's action in o by the Q-weighted mean of the actions of the nodes near it:
+        resonating with the state, allowed to compete (``outer.ok``), and within the margin of its Q."""
+        cdef Py_ssize_t slot = self.state_terms(self.x1)
+        cdef double q_j = self.readout(j), q, weight = 0.0, centre
+        cdef double* row
+        cdef int k, i
+        cdef bint near
+        for i in range(self.action_dim):
+            self.proposed[i] = 0.0
+        for k in range(self.n):
+            q = self.readout(k)
+            near = k == j or (
+                self.outer.ok[k] and self.match_of(self.cache1, slot, k) >= self.rho[0] and q >= q_j - self.blend_margin
+            )
+            if not near:
+                continue
+            row = self.w2 + k * self.d2
+            for i in range(self.action_dim):
+                centre = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
+                centre = 0.0 if centre < 0.0 else (1.0 if centre > 1.0 else centre)
+                self.proposed[i] = self.proposed[i] + q * centre
+            weight = weight + q
+        if weight <= 0.0:
+            return
+        for i in range(self.action_dim):
+            o[i] = self.proposed[i] / weight
+            o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
 
     def learn(self, object state, object action, double reward, object next_state, bint done,
               object next_mask, object next_action):

@@ -60,6 +60,8 @@ class FalconParameters:
     #   or "better" (a node adopts the new action when the target beats its Q, and keeps its own otherwise)
     explore_spread: float | None = None  # continuous actions: explore around the winner's action with this
     #   standard deviation (in [0, 1] units), in (0, 1]; None: explore uniformly
+    blend_margin: float | None = None  # continuous actions: act on the Q-weighted mean of the actions of the
+    #   nodes that resonate with the state and whose Q is within this of the winner's, in (0, 1]; None: the winner's
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
@@ -86,6 +88,8 @@ class FalconParameters:
         check_choice("action_learning", self.action_learning, ("widen", "better"))
         if self.explore_spread is not None:
             set_(self, "explore_spread", check_range("explore_spread", self.explore_spread, 0.0, 1.0, low_open=True))
+        if self.blend_margin is not None:
+            set_(self, "blend_margin", check_range("blend_margin", self.blend_margin, 0.0, 1.0, low_open=True))
         for name in SWITCHES:
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -138,8 +142,10 @@ class FalconParameters:
                         f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
                         f"direct-access search): set {name}=None, or use selection='direct'"
                     )
-        if not continuous and (self.action_learning != "widen" or self.explore_spread is not None):
-            name = "action_learning" if self.action_learning != "widen" else "explore_spread"
+        continuous_only = {"action_learning": "widen", "explore_spread": None, "blend_margin": None}
+        changed = [name for name, off in continuous_only.items() if getattr(self, name) != off]
+        if not continuous and changed:
+            name = changed[0]
             raise ParameterError(f"{name}={getattr(self, name)!r} has no effect with discrete actions: leave it unset")
         if self.verify_margin is None and not self.verify_tracking:
             raise ParameterError(

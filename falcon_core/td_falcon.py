@@ -319,7 +319,31 @@ class TDFalcon(DiscreteAgent):
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self.rng.random(self.action_dim)
         self.last_decision = Decision(j, self._readout()[j], False)
+        if self.params.blend_margin is not None:
+            return self._blended_action(x1, j)
         return self._box_centre(self.art.weights(ACTION)[j])
+
+    def _blended_action(self, x1: np.ndarray, j: int) -> np.ndarray:
+        """The Q-weighted mean of the actions of the nodes near the winner ``j``: resonating with the state,
+        allowed to compete (containment, Q floor), and within ``blend_margin`` of its Q."""
+        art, p = self.art, self.params
+        n = art.uncommitted
+        state = art.activation(STATE, x1)
+        q = self._readout()[:n]
+        near = (state.match[:n] >= p.rho[STATE]) & (q >= q[j] - p.blend_margin)
+        if p.containment is not None:
+            near &= state.fit[:n] >= p.containment
+        if p.selection_q_floor is not None:
+            near &= q >= p.selection_q_floor
+        near[j] = True
+        rows = art.weights(ACTION)
+        total, weight = np.zeros(self.action_dim), 0.0
+        for i in np.flatnonzero(near):  # in node order, as the kernel adds them
+            total += q[i] * self._box_centre(rows[i])
+            weight += q[i]
+        if weight <= 0.0:
+            return self._box_centre(rows[j])
+        return np.clip(total / weight, 0.0, 1.0)
 
     def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool, floor: bool = False) -> int:
         """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking.

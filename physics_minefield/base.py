@@ -6,14 +6,16 @@ valid-move mask, its pose in info) rather than copying the loop.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from physics_minefield.errors import Integer, MinefieldError, OneOf, check
+from physics_minefield.filtering import RayFilter
 from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
-from physics_minefield.noise import parse_noise
+from physics_minefield.noise import noisy_distances, parse_noise
 from physics_minefield.world import MINE, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
@@ -32,12 +34,15 @@ class MinefieldBase(gym.Env):
         reward_scheme: str,
         noise: str,
         frame_size: int,
+        sonar_filter: int = 1,
     ) -> None:
         check_field(size, n_mines)
         self.size, self.n_mines = size, n_mines
         self.max_steps = check("max_steps", max_steps, Integer(1))
         self.reward_scheme = check("reward_scheme", reward_scheme, OneOf(("delayed", "immediate")))
         self.noise = parse_noise(noise)
+        self.sonar_filter = check("sonar_filter", sonar_filter, Integer(1, 100))
+        self._ray_filter = RayFilter(self.sonar_filter)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise MinefieldError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
         self.render_mode = render_mode
@@ -66,6 +71,7 @@ class MinefieldBase(gym.Env):
         else:
             self.layout = draw_layout(self.np_random, self.size, self.n_mines)
         self.world.set_field(self.layout.mines, self.layout.vehicle)
+        self._ray_filter.clear()
         self._start()
         self.steps, self.outcome = 0, None
         self.trail = [self.world.position]
@@ -134,6 +140,13 @@ class MinefieldBase(gym.Env):
     def _sense(self) -> None:
         """Set ``_sonar``, ``_sonar_ends`` (``_sensed_ends`` under noise) and ``_bearing`` from the world."""
         raise NotImplementedError
+
+    def _noisy(self, directions: Sequence[tuple[float, float]], distances: list[float]) -> list[float]:
+        """The ray distances as the noisy sonar reports them, through the sonar filter."""
+        noisy = noisy_distances(self.noise, distances, self.noise_random)
+        if not any(model.level for model in self.noise):
+            return noisy  # level 0 stays exactly the noiseless environment
+        return self._ray_filter(self.world.position, directions, noisy)
 
     def _sensed(self, directions: list, noisy: list[float], limit: float) -> list:
         """Where noisy ray distances put the obstacles (``directions`` one move or cell long each; a dropped-out

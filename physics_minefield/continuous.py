@@ -11,7 +11,7 @@ import numpy as np
 from physics_minefield.base import MinefieldBase
 from physics_minefield.errors import Integer, MinefieldError, OneOf, Real, check
 from physics_minefield.motion import discrete_action
-from physics_minefield.noise import bearing_shift, noisy_distances
+from physics_minefield.noise import bearing_shift
 from physics_minefield.sensors import ONE_HOT_BEARINGS, sonar_distances, sonar_readings
 
 SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))
@@ -73,7 +73,7 @@ class MinefieldContinuousEnv(MinefieldBase):
     ``gymnasium.make(..., max_steps=N)`` pass ``max_episode_steps=N`` too.
 
     ## Arguments
-    ``size``, ``n_mines``, ``max_steps``, ``reward_scheme``, ``noise`` as ``Minefield-v0``;
+    ``size``, ``n_mines``, ``max_steps``, ``reward_scheme``, ``noise``, ``sonar_filter`` as ``Minefield-v0``;
     ``controller``, ``speed`` (cells/s), ``min_speed``, ``speed_control``,
     ``decision_seconds``, ``substeps``, ``sonar_range`` (cells), ``bearing``, ``target_radius``.
     Steering outside [-1, 1] is refused, not clipped.
@@ -88,7 +88,7 @@ class MinefieldContinuousEnv(MinefieldBase):
     - v0: dynamic vehicle, steering or five moves, continuous sonar. Package 0.2, same dynamics:
       sensor noise draws from a generator of its own (the fields of a seed no longer depend on
       the noise), a dropped-out ray reads 0, ``bearing_flip`` acts on every bearing encoding,
-      ``invalid_action`` in info, out-of-range steering refused.
+      ``invalid_action`` in info, out-of-range steering refused. Then ``sonar_filter``.
     """
 
     def __init__(
@@ -109,8 +109,9 @@ class MinefieldContinuousEnv(MinefieldBase):
         target_radius: float = 0.5,
         noise: str = "",
         frame_size: int = 512,
+        sonar_filter: int = 1,
     ) -> None:
-        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size)
+        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
         self.controller = check("controller", controller, OneOf(("steering", "moves")))
         self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
@@ -205,7 +206,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle
         self._sensed_ends = None
         if self.noise:
-            distances = noisy_distances(self.noise, distances, self.noise_random)
+            distances = self._noisy(directions, distances)
             self._sensed_ends = self._sensed(directions, distances, self.sonar_range)
             relative += bearing_shift(self.noise, self.noise_random) * FLIP_ANGLE[self.bearing]
         floor = 1.0 / self.sonar_range  # the reading at the longest range; a dropped-out ray reads 0

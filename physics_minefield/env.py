@@ -12,7 +12,7 @@ from physics_minefield.base import MinefieldBase
 from physics_minefield.errors import OneOf, check
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import TURN_AROUND, destination, discrete_action, valid_moves
-from physics_minefield.noise import bearing_shift, noisy_distances
+from physics_minefield.noise import bearing_shift
 from physics_minefield.sensors import ONE_HOT_BEARINGS, SONAR_OFFSETS, bearing_octant, sonar_distances, sonar_readings
 
 OBS_SONAR, OBS_BEARING = 5, 8
@@ -75,7 +75,9 @@ class MinefieldEnv(MinefieldBase):
     ``size`` (4-256, default 16), ``n_mines`` (default 10), ``max_steps`` (default 30),
     ``reward_scheme`` ("delayed" or "immediate"), ``sonar_mode`` ("grid" or "continuous"),
     ``render_mode`` (None or "rgb_array"), ``frame_size`` (pixels, default 512),
-    ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none).
+    ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none),
+    ``sonar_filter`` (1-100, default 1: under noise, each ray reports the mean of its last
+    ``sonar_filter`` readings along the same line, see ``physics_minefield.filtering``).
 
     ## Info
     ``action_mask`` (5 booleans, also ``env.action_masks()`` as sb3-contrib's MaskablePPO reads
@@ -91,6 +93,7 @@ class MinefieldEnv(MinefieldBase):
       observations, rewards and masks on every clean step (a recorded 20,000-step trajectory
       checks it): sensor noise draws from a generator of its own, the mask at a time-out is the
       true one, ``invalid_action`` in info, ``action_masks()``, 0-d integer actions accepted.
+      Then the ``sonar_filter`` argument (its default, 1, changes nothing).
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)
@@ -108,8 +111,9 @@ class MinefieldEnv(MinefieldBase):
         sonar_mode: str = "grid",
         frame_size: int = 512,
         noise: str = "",
+        sonar_filter: int = 1,
     ) -> None:
-        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size)
+        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
         self.sonar_mode = check("sonar_mode", sonar_mode, OneOf(("grid", "continuous")))
         self.action_space = gym.spaces.Discrete(5)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (OBS_SONAR + OBS_BEARING,), np.float32)
@@ -153,7 +157,7 @@ class MinefieldEnv(MinefieldBase):
         relative = bearing_octant(self.cell, self.layout.target, self.heading)
         self._sensed_ends = None
         if self.noise:
-            distances = noisy_distances(self.noise, distances, self.noise_random)
+            distances = self._noisy(directions, distances)
             self._sensed_ends = self._sensed(list(directions), distances, self._sonar_range)
             if relative is not None:
                 relative = (relative + bearing_shift(self.noise, self.noise_random)) % 8

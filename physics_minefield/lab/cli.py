@@ -29,6 +29,7 @@ _ENV_OPTIONS = {
     "max_steps": "max_steps",
     "reward": "reward_scheme",
     "noise": "noise",
+    "sonar_filter": "sonar_filter",
     "sonar": "sonar_mode",
     "controller": "controller",
     "bearing": "bearing",
@@ -142,6 +143,12 @@ def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bo
     env.add_argument("--reward", choices=("delayed", "immediate"), help="reward scheme (default delayed)")
     if noise:
         env.add_argument("--noise", metavar="SPEC", help="sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1")
+    env.add_argument(
+        "--sonar-filter",
+        type=int,
+        metavar="N",
+        help="under noise, each ray reports the mean of its last N readings along the same line (default 1: none)",
+    )
     if world:
         env.add_argument(
             "--sonar", choices=("grid", "continuous"), help="discrete world: sonar rounding (default grid)"

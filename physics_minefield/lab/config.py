@@ -55,6 +55,7 @@ class EnvConfig:
     max_steps: int = 30  # decisions before a time-out, >= 1
     reward_scheme: str = "delayed"  # "delayed" or "immediate"
     noise: str = ""  # sensor noise spec, e.g. "sonar_gauss=0.5,bearing_flip=0.1"; "" for none
+    sonar_filter: int = 1  # under noise, each ray reports the mean of its last N readings along the same line
     sonar_mode: str | None = None  # discrete only: "grid" (readings in whole moves) or "continuous"
     controller: str | None = None  # continuous only: "steering" (a Box action) or "moves" (the five moves)
     bearing: str | None = None  # continuous only: "octant", "fine" (16 sectors) or "continuous" (sin, cos)
@@ -79,7 +80,7 @@ class EnvConfig:
 
     def arguments(self) -> dict:
         """The keyword arguments of the environment's constructor."""
-        names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", *ONLY[self.kind])
+        names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", "sonar_filter", *ONLY[self.kind])
         return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
 
     @property

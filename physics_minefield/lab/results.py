@@ -61,11 +61,11 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     if existing.exists():
         try:
             stored = json.loads(existing.read_text())["config"]
-            # fill fields added since with today's defaults (a new field at its default changes nothing),
-            # but keep the stored resolved parameters: a preset whose values changed is another run
+            # fill fields and parameters added since with today's defaults (a new one at its default changes
+            # nothing), but keep the stored resolved parameters: a preset whose values changed is another run
             previous = ExperimentConfig.from_dict(stored).to_dict()
             if "resolved_params" in stored:
-                previous["resolved_params"] = stored["resolved_params"]
+                previous["resolved_params"] = {**previous["resolved_params"], **stored["resolved_params"]}
         except (json.JSONDecodeError, KeyError, TypeError, ValueError):
             previous = None
         if previous is None or _comparable(previous) != _comparable(config.to_dict()):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from falcon_core import TDFalcon
+from falcon_core.errors import ParameterError
 
 
 def network(agent: TDFalcon, nodes: list[tuple[list[float], int, float]]) -> None:
@@ -174,6 +175,31 @@ def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low
         agent.act(np.array([0.5]), explore=False)
         winners[margin] = agent.last_decision.node
     assert winners[None] == 0 and winners[0.25] != 0 and winners[1.0] == 0
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_the_blended_readout_weights_the_steering_of_the_nodes_near_the_winner_by_their_q(backend):
+    """Nodes 0-2 hold the state and steer 0.2 / 0.4 / 0.9 with Q 0.8 / 0.75 / 0.3; node 3 (Q 0.8) does not
+    resonate with the state. The margin decides which of the resonating nodes take part."""
+    w1 = np.array([[0.4, 0.4], [0.4, 0.4], [0.4, 0.4], [0.95, 0.0], [1.0, 1.0]])  # node 3: states 0.95-1 only
+    w2 = np.array([[0.2, 0.8], [0.4, 0.6], [0.9, 0.1], [0.6, 0.4], [1.0, 1.0]])
+    w3 = np.array([[0.8, 0.2], [0.75, 0.25], [0.3, 0.7], [0.8, 0.2], [1.0, 1.0]])
+    steering = {}
+    for margin in (None, 0.1, 0.6):
+        agent = TDFalcon(
+            1, action_dim=1, seed=0, preset="continuous", rho=(0.6, 0.5, 0.0), blend_margin=margin, backend=backend
+        )
+        agent.art.set_weights([w1, w2, w3])
+        steering[margin] = float(agent.act(np.array([0.5]), explore=False)[0])
+        assert agent.last_decision.node == 0
+    assert steering[None] == pytest.approx(0.2)  # the winner's own steering
+    assert steering[0.1] == pytest.approx((0.8 * 0.2 + 0.75 * 0.4) / 1.55)  # nodes 0 and 1
+    assert steering[0.6] == pytest.approx((0.8 * 0.2 + 0.75 * 0.4 + 0.3 * 0.9) / 1.85)  # node 2 too, never node 3
+
+
+def test_the_blended_readout_is_refused_for_discrete_actions():
+    with pytest.raises(ParameterError, match="blend_margin=0.1"):
+        TDFalcon(2, n_actions=3, blend_margin=0.1)
 
 
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
