@@ -190,7 +190,7 @@ def _execution(args: argparse.Namespace) -> Execution:
 def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) -> ExperimentConfig:
     """The configuration from the command's defaults, then ``--config``, then explicit options."""
     keys = ("agent", "trials", "runs", "seed", "block", "evaluation_episodes")
-    data: dict = {k: v for k, v in defaults.items() if k in keys}
+    data: dict = {k: v for k, v in defaults.items() if k in (*keys, "env")}
     if getattr(args, "config", None):
         loaded = load_toml(args.config)
         if study and ({"agent", "params"} & set(loaded)):
@@ -199,7 +199,7 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
                 "remove 'agent' and [params] from the file"
             )
         data.update({k: v for k, v in loaded.items() if k not in ("env", "params")})
-        data["env"] = loaded.get("env", {})
+        data["env"] = {**defaults.get("env", {}), **loaded.get("env", {})}
         data["params"] = loaded.get("params", {})
     for key in keys:
         if getattr(args, key, None) is not None:
@@ -230,7 +230,7 @@ TRAIN = {"agent": "da", "trials": 3000, "runs": 1}
 REPRODUCE = {"trials": 3000, "runs": 10}
 ABLATION = {"agent": "da", "trials": 3000, "runs": 10}
 SWEEP = {"trials": 3000, "runs": 5}
-CONTINUOUS = {"trials": 3000, "runs": 5}
+CONTINUOUS = {"trials": 3000, "runs": 5, "env": {"kind": "continuous"}}  # each arm sets its controller
 VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
 
 
@@ -283,7 +283,6 @@ def _cmd_ablation(args: argparse.Namespace) -> None:
 def _cmd_continuous(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.continuous import continuous_study
 
-    args.env = "continuous"  # the study's world; each arm sets its controller
     config = build_config(args, CONTINUOUS, study=True)
     text = continuous_study(args.out, config, args.baselines, groups=args.seed_groups, execution=_execution(args))
     print(text)

@@ -106,3 +106,12 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
     blocker.write_text("not a folder")
     assert main(["train", "--trials", "2", "--out", str(blocker / "run"), "--quiet"]) == 2
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_the_continuous_study_takes_options_of_the_continuous_world(tmp_path):
+    """--bearing belongs to the continuous world only; the study's world is continuous without --env."""
+    out = tmp_path / "cont"
+    args = ["continuous", "--trials", "2", "--runs", "1", "--evaluation-episodes", "0", "--bearing", "fine"]
+    assert main([*args, "--size", "6", "--mines", "1", "--out", str(out)]) == 0
+    saved = json.loads(next(out.glob("*/config.json")).read_text())["config"]
+    assert saved["env"]["kind"] == "continuous" and saved["env"]["bearing"] == "fine"
