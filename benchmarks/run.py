@@ -164,6 +164,11 @@ def env_costs(repeats: int) -> dict:
     for name, env in (("discrete", MinefieldEnv()), ("continuous", MinefieldContinuousEnv())):
         out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
         out[f"{name}_reset_us"] = median_us(env.reset, max(200, repeats // 10))
+    for name, env in (
+        ("noisy", MinefieldEnv(noise="sonar_gauss=0.5")),
+        ("noisy_filtered", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter=3)),
+    ):  # the sensor noise and the sonar filter, on the discrete world
+        out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
     return out
 
 
