@@ -199,7 +199,8 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
                 "remove 'agent' and [params] from the file"
             )
         data.update({k: v for k, v in loaded.items() if k not in ("env", "params")})
-        data["env"] = {**defaults.get("env", {}), **loaded.get("env", {})}
+        env = loaded.get("env", {})
+        data["env"] = {**defaults.get("env", {}), **env} if isinstance(env, dict) else env
         data["params"] = loaded.get("params", {})
     for key in keys:
         if getattr(args, key, None) is not None:
