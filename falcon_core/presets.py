@@ -9,7 +9,9 @@
   by default, since the preset cannot know the layout of another task's state).
 - ``reference``: action enumeration as in the authors' released simulator: choice parameters
   0.1, the reward channel left out of the learning choice, look-ups without vigilance.
-- ``continuous``: direct code access over a continuous action channel.
+- ``continuous``: direct code access over a continuous action channel: the defaults with state
+  vigilance 0.5 and action vigilance 0.95, so that a node holds one narrow range of steering.
+  Chosen on seed group 0 of the continuous minefield with the steering action.
 - ``noisy``: the defaults with slow learning of the state field (beta 0.2) and containment 0.97,
   for learning from noisy sensors: one misread sample moves a node's state box a fifth of the
   way instead of all of it, and a state must lie well inside a box to be governed by it. Chosen
@@ -46,7 +48,7 @@ PRESETS = MappingProxyType(
                 "lookup_vigilance": False,
             }
         ),
-        "continuous": MappingProxyType({"rho": (0.3, 0.95, 0.75), "terminal": "bootstrap"}),
+        "continuous": MappingProxyType({"rho": (0.5, 0.95, 0.75)}),
         "noisy": MappingProxyType({"beta": (0.2, 1.0, 1.0), "containment": 0.97}),
     }
 )

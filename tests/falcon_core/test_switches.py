@@ -170,7 +170,9 @@ def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low
     w3 = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
     winners = {}
     for margin in (None, 0.25, 1.0):
-        agent = TDFalcon(1, action_dim=1, seed=0, preset="continuous", verify_margin=margin, backend=backend)
+        agent = TDFalcon(
+            1, action_dim=1, seed=0, preset="continuous", rho=(0.3, 0.95, 0.75), verify_margin=margin, backend=backend
+        )
         agent.art.set_weights([w1, w2, w3])
         agent.act(np.array([0.5]), explore=False)
         winners[margin] = agent.last_decision.node

@@ -22,7 +22,11 @@ from physics_minefield.lab.studies.reproduce import folder_name
 ARMS = {
     "DA steering (continuous preset)": ("da", "steering", {}),
     "DA steering + verification d=0.25": ("da", "steering", {"verify_margin": 0.25}),
-    "DA steering + direct terminal Q": ("da", "steering", {"terminal": "direct"}),
+    "DA steering, the 0.1 preset (state vigilance 0.3, bootstrapped terminal)": (
+        "da",
+        "steering",
+        {"rho": [0.3, 0.95, 0.75], "terminal": "bootstrap"},
+    ),
     "DA steering + exploration around the winner (spread 0.1)": ("da", "steering", {"explore_spread": 0.1}),
     "DA steering + better-action learning, action vigilance 0.8": (
         "da",
