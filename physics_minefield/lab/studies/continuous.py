@@ -33,7 +33,7 @@ ARMS = {
         "steering",
         {"action_learning": "better", "rho": [0.3, 0.8, 0.75]},
     ),
-    "DA steering + Q-blended read-out (margin 0.05)": ("da", "steering", {"blend_margin": 0.05}),
+    "DA steering + Q-blended read-out (margin 0.02)": ("da", "steering", {"blend_margin": 0.02}),
     "DA five moves (default)": ("da", "moves", {}),
     "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
 }
