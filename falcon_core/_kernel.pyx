@@ -83,6 +83,12 @@ cdef double overlap(const double* x, const double* w, Py_ssize_t n) noexcept nog
     return overlap(x, w, half) + overlap(x + half, w + half, n - half)
 
 
+cdef inline double _box_centre(const double* row, int i, int dim) noexcept nogil:
+    """Entry i of the centre of a complement-coded action box of ``dim`` entries, clipped to [0, 1]."""
+    cdef double centre = 0.5 * ((row[i] + 1.0) - row[dim + i])
+    return 0.0 if centre < 0.0 else (1.0 if centre > 1.0 else centre)
+
+
 cdef inline double* _data(cnp.ndarray array):
     return <double*> cnp.PyArray_DATA(array)
 
@@ -481,8 +487,7 @@ cdef class Kernel:
         cdef double* row = self.w2 + j * self.d2
         if self.continuous:  # the steering it proposes is its box centre
             for i in range(self.action_dim):
-                centre = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
-                centre = 0.0 if centre < 0.0 else (1.0 if centre > 1.0 else centre)
+                centre = _box_centre(row, i, self.action_dim)
                 self.proposed[i] = centre
                 self.proposed[self.action_dim + i] = 1.0 - centre
             return self.q_coded(self.searched, self.proposed, -1) >= self.readout(j) - self.verify_margin
@@ -769,9 +774,7 @@ cdef class Kernel:
                     row = self.w2 + j * self.d2
                     noise = rng.standard_normal(self.action_dim)
                     for i in range(self.action_dim):
-                        o[i] = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
-                        o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
-                        o[i] = o[i] + self.explore_spread * noise[i]
+                        o[i] = _box_centre(row, i, self.action_dim) + self.explore_spread * noise[i]
                         o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
                     return out
             return rng.random(self.action_dim)
@@ -785,8 +788,7 @@ cdef class Kernel:
         o = _data(out)
         row = self.w2 + j * self.d2
         for i in range(self.action_dim):
-            o[i] = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
-            o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
+            o[i] = _box_centre(row, i, self.action_dim)
         if self.use_blend:
             self.blend(j, o)
         return out
@@ -795,12 +797,12 @@ cdef class Kernel:
         """Replace the winner j's action in o by the Q-weighted mean of the actions of the nodes near it:
         resonating with the state, allowed to compete (``outer.ok``), and within the margin of its Q."""
         cdef Py_ssize_t slot = self.state_terms(self.x1)
-        cdef double q_j = self.readout(j), q, weight = 0.0, centre
+        cdef double q_j = self.readout(j), q, weight = 0.0
         cdef double* row
         cdef int k, i
         cdef bint near
         for i in range(self.action_dim):
-            self.proposed[i] = 0.0
+            self.proposed[i] = 0.0  # the verification buffer, free after the search, sums the actions here
         for k in range(self.n):
             q = self.readout(k)
             near = k == j or (
@@ -810,9 +812,7 @@ cdef class Kernel:
                 continue
             row = self.w2 + k * self.d2
             for i in range(self.action_dim):
-                centre = 0.5 * ((row[i] + 1.0) - row[self.action_dim + i])
-                centre = 0.0 if centre < 0.0 else (1.0 if centre > 1.0 else centre)
-                self.proposed[i] = self.proposed[i] + q * centre
+                self.proposed[i] = self.proposed[i] + q * _box_centre(row, i, self.action_dim)
             weight = weight + q
         if weight <= 0.0:
             return
