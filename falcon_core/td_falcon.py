@@ -15,7 +15,7 @@ import numpy as np
 from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
-from falcon_core.fusion_art import Channel, FusionART, first_resonant
+from falcon_core.fusion_art import Activation, Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
 from falcon_core.parameters import FalconParameters, td_update, upgrade_parameters
 from falcon_core.presets import default_preset, preset_values
@@ -330,11 +330,7 @@ class TDFalcon(DiscreteAgent):
         n = art.uncommitted
         state = art.activation(STATE, x1)
         q = self._readout()[:n]
-        near = (state.match[:n] >= p.rho[STATE]) & (q >= q[j] - p.blend_margin)
-        if p.containment is not None:
-            near &= state.fit[:n] >= p.containment
-        if p.selection_q_floor is not None:
-            near &= q >= p.selection_q_floor
+        near = self._competing(state, floor=True)[:n] & (state.match[:n] >= p.rho[STATE]) & (q >= q[j] - p.blend_margin)
         near[j] = True
         rows = art.weights(ACTION)
         total, weight = np.zeros(self.action_dim), 0.0
@@ -344,6 +340,18 @@ class TDFalcon(DiscreteAgent):
         if weight <= 0.0:
             return self._box_centre(rows[j])
         return np.clip(total / weight, 0.0, 1.0)
+
+    def _competing(self, state: Activation, floor: bool) -> np.ndarray:
+        """Which nodes (and the uncommitted one, always) may compete for the state: containment, and with
+        ``floor`` the Q floor (a node left out of the competition is not reset)."""
+        p = self.params
+        ok = np.ones(self.art.uncommitted + 1, dtype=bool)
+        if p.containment is not None:
+            ok &= state.fit >= p.containment
+        if floor and p.selection_q_floor is not None:
+            ok &= self._readout() >= p.selection_q_floor
+        ok[-1] = True
+        return ok
 
     def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool, floor: bool = False) -> int:
         """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking.
@@ -357,17 +365,8 @@ class TDFalcon(DiscreteAgent):
         action_input = self._ones_action if valid is None else self._mask_inputs[valid.tobytes()]
         choice = state.term + art.term(ACTION, action_input)
         choice += art.term(REWARD, _GREEDY_REWARD)
-        if p.containment is not None:
-            ok = state.fit >= p.containment
-            ok[n] = True
-            choice[~ok] = -np.inf
-        else:
-            ok = np.ones(n + 1, dtype=bool)
-        if floor and p.selection_q_floor is not None:
-            known_bad = self._readout() < p.selection_q_floor  # left out of the competition, not reset
-            known_bad[n] = False
-            choice[known_bad] = -np.inf
-            ok &= ~known_bad
+        ok = self._competing(state, floor)
+        choice[~ok] = -np.inf
         if verify and n > 0:
             if self.continuous:  # the Q of the steering each node proposes (its box centre), looked up
                 proposed = [self.art.code(ACTION, self._box_centre(row)) for row in art.weights(ACTION)[:n]]
