@@ -12,11 +12,12 @@
 - ``continuous``: direct code access over a continuous action channel: the defaults with state
   vigilance 0.5 and action vigilance 0.95, so that a node holds one narrow range of steering.
   Chosen on seed group 0 of the continuous minefield with the steering action.
-- ``noisy``: the defaults with slow learning of the state field (beta 0.2) and containment 0.97,
-  for learning from noisy sensors: one misread sample moves a node's state box a fifth of the
-  way instead of all of it, and a state must lie well inside a box to be governed by it. Chosen
-  on seed group 0 of the minefield under Gaussian sonar noise of half a cell; it costs some
-  reliability on clean sensors (measured in docs/results.md).
+- ``noisy``: the defaults with slow learning of the state field (beta 0.2), containment 0.96
+  and the two-sided bound of the Q update, for learning from noisy sensors: one misread sample
+  moves a node's state box a fifth of the way instead of all of it, a state must lie well inside
+  a box to be governed by it, and a node whose Q reached 1 can still lose it (under the paper's
+  bound a Q of 1 never falls). Chosen on seed group 0 of the minefield under Gaussian sonar
+  noise of half a cell behind a three-reading sonar filter (measured in docs/results.md).
 
 A preset is only a dict of values; every entry can also be set on its own.
 """
@@ -49,7 +50,7 @@ PRESETS = MappingProxyType(
             }
         ),
         "continuous": MappingProxyType({"rho": (0.5, 0.95, 0.75)}),
-        "noisy": MappingProxyType({"beta": (0.2, 1.0, 1.0), "containment": 0.97}),
+        "noisy": MappingProxyType({"beta": (0.2, 1.0, 1.0), "containment": 0.96, "bound": "both"}),
     }
 )
 

@@ -216,4 +216,18 @@ def test_the_noisy_preset_moves_a_state_box_a_fifth_of_the_way_toward_a_new_samp
         lows[preset] = agent.art.weights(0)[0].copy()
     np.testing.assert_allclose(lows["robust"], [0.0, 0.5, 0.5, 0.5])  # fast learning: the box reaches 0
     np.testing.assert_allclose(lows["noisy"], [0.4, 0.5, 0.5, 0.5])  # a fifth of the way: 0.5 -> 0.4
-    assert agent.params.containment == 0.97
+    assert agent.params.containment == 0.96
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_under_the_noisy_preset_a_node_whose_q_reached_one_can_still_lose_it(backend):
+    """The two-sided bound: a failure lowers a Q of 1, which the paper's bound (robust) leaves at 1."""
+    q = {}
+    for preset in ("robust", "noisy"):
+        agent = TDFalcon(2, n_actions=2, preset=preset, seed=0, backend=backend, q_window=None)
+        network(agent, [([0.5, 0.3, 0.3, 0.5], 1, 1.0)])  # a box holding STATE, action 1, Q 1
+        agent.learn(STATE, 1, 0.0, STATE, False)  # no reward, and the next state is worth Q 1: TD -0.1
+        assert agent.n_nodes == 1
+        q[preset] = agent.q_value(STATE, 1)
+    assert q["robust"] == 1.0
+    assert q["noisy"] == pytest.approx(0.95)  # Q + a TD Q = 1 + 0.5 (0 + 0.9 x 1 - 1) x 1
