@@ -9,6 +9,8 @@ backends make the same decisions. Random draws go through the agent's ``numpy`` 
 
 import numpy as np
 
+from falcon_core.exploration import lattice_point
+
 cimport numpy as cnp
 from libc.math cimport INFINITY, isfinite
 from libc.string cimport memcmp, memcpy
@@ -258,6 +260,7 @@ cdef class Kernel:
     cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
     cdef bint better_actions  # continuous: a node adopts a better action and keeps its own otherwise
     cdef double explore_spread  # continuous: explore around the winner's action (0: uniformly)
+    cdef object explore_lattice  # continuous: random actions on this many values per entry (None: uniform)
     cdef bint use_blend  # continuous: act on the Q-weighted mean of the actions of the nodes near the winner
     cdef double blend_margin
     cdef bint terminal_reward
@@ -335,6 +338,7 @@ cdef class Kernel:
         self.bound = ("upper", "both", "none").index(p["bound"])
         self.better_actions = p["action_learning"] == "better"
         self.explore_spread = 0.0 if p["explore_spread"] is None else p["explore_spread"]
+        self.explore_lattice = p["explore_lattice"]
         self.use_blend = p["blend_margin"] is not None
         self.blend_margin = p["blend_margin"] if self.use_blend else 0.0
         self.sarsa = p["td_rule"] == "sarsa"
@@ -777,11 +781,11 @@ cdef class Kernel:
                         o[i] = _box_centre(row, i, self.action_dim) + self.explore_spread * noise[i]
                         o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
                     return out
-            return rng.random(self.action_dim)
+            return lattice_point(rng.random(self.action_dim), self.explore_lattice)
         j = self.direct_search(self.x1, False, True, True)
         if j == self.n:
             self.last_q = self.initial_q
-            return rng.random(self.action_dim)
+            return lattice_point(rng.random(self.action_dim), self.explore_lattice)
         self.last_node = j
         self.last_q = self.readout(j)
         out = np.empty(self.action_dim)

@@ -10,7 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from falcon_core.errors import ParameterError, check_choice, check_range
+from falcon_core.errors import ParameterError, check_choice, check_int, check_range
 
 TERMINALS = ("direct", "bootstrap", "absorbing")
 BOUNDS = ("upper", "both", "none")
@@ -60,6 +60,8 @@ class FalconParameters:
     #   or "better" (a node adopts the new action when the target beats its Q, and keeps its own otherwise)
     explore_spread: float | None = None  # continuous actions: explore around the winner's action with this
     #   standard deviation (in [0, 1] units), in (0, 1]; None: explore uniformly
+    explore_lattice: int | None = None  # continuous actions: random actions take one of this many evenly spaced
+    #   values (0 to 1) in every entry, >= 2; None: uniform in [0, 1]
     blend_margin: float | None = None  # continuous actions: act on the Q-weighted mean of the actions of the
     #   nodes that resonate with the state and whose Q is within this of the winner's, in (0, 1]; None: the winner's
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
@@ -88,6 +90,8 @@ class FalconParameters:
         check_choice("action_learning", self.action_learning, ("widen", "better"))
         if self.explore_spread is not None:
             set_(self, "explore_spread", check_range("explore_spread", self.explore_spread, 0.0, 1.0, low_open=True))
+        if self.explore_lattice is not None:
+            set_(self, "explore_lattice", check_int("explore_lattice", self.explore_lattice, 2, 1_000_000))
         if self.blend_margin is not None:
             set_(self, "blend_margin", check_range("blend_margin", self.blend_margin, 0.0, 1.0, low_open=True))
         for name in SWITCHES:
@@ -142,7 +146,12 @@ class FalconParameters:
                         f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
                         f"direct-access search): set {name}=None, or use selection='direct'"
                     )
-        continuous_only = {"action_learning": "widen", "explore_spread": None, "blend_margin": None}
+        continuous_only = {
+            "action_learning": "widen",
+            "explore_spread": None,
+            "explore_lattice": None,
+            "blend_margin": None,
+        }
         changed = [name for name, off in continuous_only.items() if getattr(self, name) != off]
         if not continuous and changed:
             name = changed[0]

@@ -15,6 +15,7 @@ import numpy as np
 from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.backends import new_kernel, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int, fail
+from falcon_core.exploration import lattice_point
 from falcon_core.fusion_art import Activation, Channel, FusionART, first_resonant
 from falcon_core.io import load_archive, save_archive
 from falcon_core.parameters import FalconParameters, td_update, upgrade_parameters
@@ -165,7 +166,7 @@ class TDFalcon(DiscreteAgent):
                     if j != self.art.uncommitted:
                         centre = self._box_centre(self.art.weights(ACTION)[j])
                         return np.clip(centre + spread * self.rng.standard_normal(self.action_dim), 0.0, 1.0)
-                return self.rng.random(self.action_dim)
+                return self._random_action()
             return self._act_continuous(x1)
         valid = self._mask(mask, "mask")
         if explore and self.rng.random() < self.exploration.value:
@@ -317,11 +318,15 @@ class TDFalcon(DiscreteAgent):
         j = self._direct_search(x1, None, verify=self.params.verify_margin is not None, floor=True)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
-            return self.rng.random(self.action_dim)
+            return self._random_action()
         self.last_decision = Decision(j, self._readout()[j], False)
         if self.params.blend_margin is not None:
             return self._blended_action(x1, j)
         return self._box_centre(self.art.weights(ACTION)[j])
+
+    def _random_action(self) -> np.ndarray:
+        """A random continuous action: uniform, or on the ``explore_lattice`` points of every entry."""
+        return lattice_point(self.rng.random(self.action_dim), self.params.explore_lattice)
 
     def _blended_action(self, x1: np.ndarray, j: int) -> np.ndarray:
         """The Q-weighted mean of the actions of the nodes near the winner ``j``: resonating with the state,

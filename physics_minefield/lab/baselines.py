@@ -4,12 +4,14 @@ The deep-RL agents train with their libraries' own loops on ``Minefield-v0`` (th
 ``baselines`` extra: stable-baselines3 and sb3-contrib on a CPU build of torch). A callback
 records every finished episode as a trial, in the same columns as the ART agents' trials,
 and stops training after the same number of episodes. The scripted rule learns nothing: it
-follows the bearing, skips masked moves and never moves toward a sonar reading of 1, an
-upper reference for what the sensors allow.
+follows the bearing, skips masked moves and never moves toward a sonar reading of 1, a
+reference for what the sensors allow; in the continuous world with the steering action it
+steers along one of the five sonar rays by the same choice.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -18,7 +20,7 @@ import numpy as np
 
 from falcon_core import Decision, EpsilonSchedule, ParameterError
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_env
+from physics_minefield.lab.factories import make_env, to_env_action
 
 DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO"}
 INSTALL = (
@@ -155,15 +157,24 @@ def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[
 
 
 class ScriptedAgent:
-    """Follow the bearing, skip masked moves, never move toward a sonar reading of 1 (nothing is learned)."""
+    """Follow the bearing, skip masked moves, never move toward a sonar reading of 1 (nothing is learned).
+
+    It reads the sonar of the five moves (entries 0-4) and the bearing after them, in the
+    ``bearing`` encoding of the continuous world ("octant", as in the discrete world, "fine" or
+    "continuous"), rounded to an octant. With ``steering`` it answers a move as the steering that
+    turns the same way (-90 to +90 degrees, on the lab's [0, 1] scale), so it drives along the
+    ray it checked.
+    """
 
     #: moves (0..4 = turn -90, -45, 0, +45, +90) by preference for each relative bearing octant 0..7
     PREFERENCE = {
         b: sorted(range(5), key=lambda m, b=b: (min((m - 2 - b) % 8, (b - m + 2) % 8), abs(m - 2))) for b in range(8)
     }
 
-    def __init__(self, state_dim: int) -> None:
+    def __init__(self, state_dim: int, steering: bool = False, bearing: str = "octant") -> None:
         self.state_dim = state_dim
+        self.steering = steering
+        self.bearing = bearing
         self.rng = np.random.default_rng(0)
         self.exploration = EpsilonSchedule(0.0, 0.0, 0.0)
         self.backend = "rule"
@@ -174,11 +185,22 @@ class ScriptedAgent:
     def epsilon(self) -> float:
         return 0.0
 
-    def act(self, state: object, mask: object = None, explore: bool = False) -> int:
-        obs = np.asarray(state)
-        valid = np.ones(5, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        bearing = int(np.argmax(obs[5:13])) if obs[5:13].any() else 0
-        ranked = self.PREFERENCE[bearing]
+    def act(self, state: object, mask: object = None, explore: bool = False) -> int | np.ndarray:
+        move = self._move(np.asarray(state), np.ones(5, dtype=bool) if mask is None else np.asarray(mask, dtype=bool))
+        return np.array([move / 4.0]) if self.steering else move
+
+    def _octant(self, obs: np.ndarray) -> int:
+        """The target's relative bearing as an octant, 0 ahead, counted clockwise."""
+        if self.bearing == "octant":
+            return int(np.argmax(obs[5:13])) if obs[5:13].any() else 0
+        if self.bearing == "fine":
+            angle = int(np.argmax(obs[5:21])) * math.pi / 8
+        else:
+            angle = math.atan2(2.0 * obs[5] - 1.0, 2.0 * obs[6] - 1.0)
+        return round(angle / (math.pi / 4)) % 8
+
+    def _move(self, obs: np.ndarray, valid: np.ndarray) -> int:
+        ranked = self.PREFERENCE[self._octant(obs)]
         for move in ranked:
             if valid[move] and obs[move] < 1.0:
                 return move
@@ -196,7 +218,7 @@ class ScriptedAgent:
 def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], ScriptedAgent]:
     """The scripted rule on the run's fields (the same fields the learning agents train on)."""
     env = make_env(config)
-    agent = ScriptedAgent(int(env.observation_space.shape[0]))
+    agent = ScriptedAgent(int(env.observation_space.shape[0]), config.env.steering, config.env.bearing or "octant")
     records = []
     clock = time.perf_counter_ns
     obs, info = env.reset(seed=env_seed)
@@ -208,7 +230,7 @@ def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[li
             t0 = clock()
             action = agent.act(obs, info["action_mask"])
             t1 = clock()
-            obs, _, terminated, truncated, info = env.step(action)
+            obs, _, terminated, truncated, info = env.step(to_env_action(env, action))
             agent_ns += t1 - t0
             cycle_ns += clock() - t0
             if terminated or truncated:

@@ -417,7 +417,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = command(
         "continuous",
-        "continuous motion: DA steering, DA driving the five moves, and PPO, in the same physics",
+        "continuous motion: DA steering, DA driving the five moves, the scripted rule and PPO, in the same physics",
         _cmd_continuous,
     )
     _experiment_options(p, CONTINUOUS, agent=False)

@@ -121,10 +121,10 @@ class ExperimentConfig:
         check_int("block", self.block, 1)
         check_int("evaluation_episodes", self.evaluation_episodes, 0)
         object.__setattr__(self, "params", dict(self.params))
-        if self.agent not in ("da", "ppo") and self.env.steering:
+        if self.agent not in ("da", "ppo", "scripted") and self.env.steering:
             raise ParameterError(
                 f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
-                "moves; use controller='moves', or agent='da' or 'ppo'"
+                "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"
             )
         resolved_params(self.agent, self.params, self.env)
         object.__setattr__(self, "rules", tuple(dict(r) if isinstance(r, Mapping) else r for r in self.rules))

@@ -63,6 +63,7 @@ SWITCHES = {
     "continuous-better-spread": dict(preset="continuous", action_dim=1, action_learning="better", explore_spread=0.1),
     "continuous-verification": dict(preset="continuous", action_dim=1, verify_margin=0.1),
     "continuous-blend-containment": dict(preset="continuous", action_dim=1, blend_margin=0.1, containment=0.9),
+    "continuous-lattice-verification": dict(preset="continuous", action_dim=1, explore_lattice=5, verify_margin=0.1),
 }
 
 

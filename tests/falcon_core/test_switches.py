@@ -163,6 +163,26 @@ def test_exploration_around_the_winner_stays_near_its_action(backend):
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_exploration_on_a_lattice_draws_only_its_points(backend):
+    """``explore_lattice=5``: every random steering, explored or for a state no node holds, is 0, 0.25, ... 1."""
+    s = np.array([0.5])
+    for kwargs in ({"epsilon_start": 1.0, "epsilon_floor": 1.0}, {"epsilon_start": 0.0, "epsilon_floor": 0.0}):
+        lattice = TDFalcon(1, action_dim=1, seed=0, explore_lattice=5, backend=backend, **kwargs)
+        draws = {float(lattice.act(s)[0]) for _ in range(200)}  # no node is committed: every action is random
+        assert draws == {0.0, 0.25, 0.5, 0.75, 1.0}
+    uniform = TDFalcon(1, action_dim=1, seed=0, backend=backend, epsilon_start=1.0, epsilon_floor=1.0)
+    assert len({float(uniform.act(s)[0]) for _ in range(200)}) == 200
+
+
+def test_the_exploration_lattice_is_refused_where_it_means_nothing():
+    with pytest.raises(ParameterError, match="explore_lattice=5 has no effect with discrete actions"):
+        TDFalcon(2, n_actions=3, explore_lattice=5)
+    for bad in (1, 2.5, True):
+        with pytest.raises(ParameterError, match="explore_lattice"):
+            TDFalcon(2, action_dim=1, explore_lattice=bad)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low(backend):
     """Node 0 (general, Q 1) proposes 0.2; the look-up of 0.2 lands on node 1 (specific, Q 0): node 0 is reset."""
     w1 = np.array([[0.2, 0.2], [0.4, 0.4], [1.0, 1.0]])  # node 0 holds the states 0.2-0.8, node 1 those 0.4-0.6

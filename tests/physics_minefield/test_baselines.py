@@ -3,6 +3,7 @@
 import json
 import os
 
+import numpy as np
 import pytest
 
 from physics_minefield.lab.baselines import ScriptedAgent
@@ -84,6 +85,40 @@ def test_the_scripted_rule_reaches_the_target_on_nearly_every_field():
     """Follow the bearing, skip masked moves, never step toward a reading of 1: an upper reference."""
     result = greedy_evaluation(ScriptedAgent(13), ExperimentConfig(agent="scripted", env=EnvConfig()), 300, 5)
     assert result["success"] >= 0.97 and result["explored"] == 0
+
+
+def test_the_scripted_rule_steers_along_the_ray_of_the_move_it_picks():
+    """Under steering the rule answers move m as the turn of (m - 2) x 45 degrees: [0, 1] scale m / 4."""
+    state = np.zeros(13)
+    state[5 + 2] = 1.0  # the target at +90 degrees (octant 2)
+    assert ScriptedAgent(13).act(state) == 4
+    np.testing.assert_allclose(ScriptedAgent(13, steering=True).act(state), [1.0])
+    state[4] = 1.0  # a mine adjacent on the +90 ray: the rule turns +45 instead
+    np.testing.assert_allclose(ScriptedAgent(13, steering=True).act(state), [0.75])
+
+
+def test_the_scripted_rule_drives_the_continuous_world_with_the_steering_action(tmp_path):
+    """The rule in MinefieldContinuous-v0, trained by the lab's loop and measured greedily: it reaches most targets."""
+    out = tmp_path / "rule"
+    args = ["train", "--agent", "scripted", "--env", "continuous", "--trials", "60", "--evaluation-episodes", "60"]
+    assert main([*args, "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["env"]["kind"] == "continuous" and summary["config"]["agent"] == "scripted"
+    assert summary["greedy"]["success"]["mean"] >= 0.7  # 88% over 900 fields when measured apart
+
+
+def test_the_scripted_rule_reads_every_bearing_of_the_continuous_world():
+    """The target at k x 45 degrees in the octant, fine (16 sectors) and (sin, cos) encodings: the same move."""
+    sonar = [0.2, 1.0, 0.3, 0.2, 0.2]  # a mine adjacent on the -45 degree ray
+    for k in range(8):
+        angle = k * np.pi / 4
+        octant, fine = np.eye(8)[k], np.eye(16)[2 * k]
+        sin_cos = [(1 + np.sin(angle)) / 2, (1 + np.cos(angle)) / 2]
+        moves = {
+            ScriptedAgent(len(sonar) + len(bearing), bearing=name).act(np.array(sonar + list(bearing)))
+            for name, bearing in (("octant", octant), ("fine", fine), ("continuous", sin_cos))
+        }
+        assert len(moves) == 1 and moves != {1}
 
 
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")

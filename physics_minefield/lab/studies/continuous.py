@@ -1,4 +1,4 @@
-"""Continuous motion: DA steering against DA driving the five moves in the same physics, and PPO.
+"""Continuous motion: DA steering against DA driving the five moves in the same physics, a rule, and PPO.
 
 Every arm runs in ``MinefieldContinuous-v0`` on the same seeds and the same episode budget;
 they differ in the controller (a steering angle or the five moves) and the agent.
@@ -34,8 +34,11 @@ ARMS = {
         {"action_learning": "better", "rho": [0.3, 0.8, 0.75]},
     ),
     "DA steering + Q-blended read-out (margin 0.02)": ("da", "steering", {"blend_margin": 0.02}),
+    "DA steering + exploration on a lattice of 5 steering values": ("da", "steering", {"explore_lattice": 5}),
     "DA five moves (default)": ("da", "moves", {}),
     "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
+    "scripted rule steering (along the ray of its move)": ("scripted", "steering", {}),
+    "scripted rule, five moves": ("scripted", "moves", {}),
 }
 #: the deep-RL arms (``--baselines``): PPO with the Box steering action, and with the five moves
 BASELINE_ARMS = {
