@@ -35,6 +35,7 @@ ARMS = {
     ),
     "DA steering + Q-blended read-out (margin 0.02)": ("da", "steering", {"blend_margin": 0.02}),
     "DA steering + exploration on a lattice of 5 steering values": ("da", "steering", {"explore_lattice": 5}),
+    "DA steering + lattice of 5 + two-sided bound": ("da", "steering", {"explore_lattice": 5, "bound": "both"}),
     "DA five moves (default)": ("da", "moves", {}),
     "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
     "scripted rule steering (along the ray of its move)": ("scripted", "steering", {}),
