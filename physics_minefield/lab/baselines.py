@@ -19,8 +19,10 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core import Decision, EpsilonSchedule, ParameterError
+from physics_minefield.continuous import BEARINGS
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_env, to_env_action
+from physics_minefield.lab.names import SONAR
 
 DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO"}
 INSTALL = (
@@ -191,12 +193,13 @@ class ScriptedAgent:
 
     def _octant(self, obs: np.ndarray) -> int:
         """The target's relative bearing as an octant, 0 ahead, counted clockwise."""
+        bearing = obs[len(SONAR) : len(SONAR) + BEARINGS[self.bearing]]
         if self.bearing == "octant":
-            return int(np.argmax(obs[5:13])) if obs[5:13].any() else 0
+            return int(np.argmax(bearing)) if bearing.any() else 0
         if self.bearing == "fine":
-            angle = int(np.argmax(obs[5:21])) * math.pi / 8
-        else:
-            angle = math.atan2(2.0 * obs[5] - 1.0, 2.0 * obs[6] - 1.0)
+            angle = int(np.argmax(bearing)) * 2 * math.pi / BEARINGS["fine"]
+        else:  # ((1 + sin) / 2, (1 + cos) / 2) of the relative angle
+            angle = math.atan2(2.0 * bearing[0] - 1.0, 2.0 * bearing[1] - 1.0)
         return round(angle / (math.pi / 4)) % 8
 
     def _move(self, obs: np.ndarray, valid: np.ndarray) -> int:
