@@ -14,4 +14,8 @@ kernel = Extension(
     optional=True,
 )
 
-setup(ext_modules=cythonize([kernel], compiler_directives={"language_level": 3}, quiet=True))
+extensions = cythonize([kernel], compiler_directives={"language_level": 3}, quiet=True)
+for extension in extensions:
+    extension.optional = True  # cythonize() returns new Extension objects without the flag: a failed compile warns
+
+setup(ext_modules=extensions)

@@ -221,10 +221,10 @@ def trained_run(label: str, trials: int, backend: str = "auto") -> dict:
     seconds = time.perf_counter() - start
     late = records[-min(1000, trials) :]
     nodes = trained.n_nodes  # the trained size (the kernel-only measurement goes on learning)
-    kernel_us = kernel_cost(trained) if kind != "bp" and trained.backend == "compiled" else None
+    step_us = steady_step_cost(trained) if kind != "bp" and trained.backend == "compiled" else None
     return {
         "backend": trained.backend,
-        "kernel_us_median": kernel_us,
+        "step_us_median": step_us,
         "seconds": seconds,
         "nodes": nodes,
         "success_late": summarize(late)["success"],
@@ -233,31 +233,24 @@ def trained_run(label: str, trials: int, backend: str = "auto") -> dict:
     }
 
 
-def kernel_cost(agent: TDFalcon, steps: int = 3000) -> float:
-    """Median us of the two kernel calls of one step (act, learn) on the trained network, wrapper left out.
+def steady_step_cost(agent: TDFalcon, steps: int = 3000) -> float:
+    """Median us of one step's ``act`` and ``learn`` on the trained network, through the agent's public API.
 
     The agent keeps learning on transitions it makes itself (late-trial exploration), so its size stays.
     """
     env = MinefieldEnv()
-    kernel, rng, epsilon = agent._kernel, agent.rng, agent.epsilon
     obs, info = env.reset(seed=12345)
     times = []
     clock = time.perf_counter_ns
     for _ in range(steps):
-        agent.art.reserve(agent.n_nodes + 2)
-        agent._sync_kernel()
         t0 = clock()
-        action = kernel.act(obs, info["action_mask"], rng, True, epsilon)
+        action = agent.act(obs, info["action_mask"])
         t1 = clock()
         nxt, reward, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         t2 = clock()
-        kernel.learn(obs, action, reward, nxt, done, None if done else info["action_mask"], None)
+        agent.learn(obs, action, reward, nxt, done, info["action_mask"])
         t3 = clock()
-        if kernel.n != agent.art.n_nodes:
-            agent.art.committed(kernel.n)
-        agent.art.version += 1
-        agent._kernel_version = agent.art.version
         times.append((t1 - t0) + (t3 - t2))
         obs, info = env.reset() if done else (nxt, info)
     return float(np.median(times)) / 1000.0
@@ -350,7 +343,7 @@ def main() -> None:
     trials = 1000 if args.quick else 3000
     print(f"agents trained {trials} trials on Minefield-v0 (seed 0): act + learn, median us per step, late trials")
     print(
-        f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'kernel us':>9} {'cycle us':>9} {'run s':>7} "
+        f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'steady us':>9} {'cycle us':>9} {'run s':>7} "
         f"{'late %':>7}"
     )
     result["trained"] = {}
@@ -361,7 +354,7 @@ def main() -> None:
             result["trained"][f"{label} ({r['backend']})"] = r
             print(
                 f"{label:>16} {r['backend']:>9} {r['nodes']:>6} {r['agent_us_median']:9.1f} "
-                f"{'-' if r['kernel_us_median'] is None else format(r['kernel_us_median'], '9.1f'):>9} "
+                f"{'-' if r['step_us_median'] is None else format(r['step_us_median'], '9.1f'):>9} "
                 f"{r['cycle_us_median']:9.1f}"
                 f" {r['seconds']:7.2f} {r['success_late'] * 100:7.1f}"
             )
@@ -375,8 +368,8 @@ def main() -> None:
     }
     for name in ("AE shared", "AE literal"):
         ae = next(r for k, r in runs.items() if k.startswith(name))
-        key = name.lower().replace(" ", "_") + "_over_da_kernel_only"
-        ratios[key] = ae["kernel_us_median"] / da["kernel_us_median"]
+        key = name.lower().replace(" ", "_") + "_over_da_steady"
+        ratios[key] = ae["step_us_median"] / da["step_us_median"]
     numpy_da = [r for k, r in runs.items() if k.startswith("DA robust") and r["backend"] == "numpy"]
     if numpy_da:
         ratios["da_numpy_over_compiled"] = numpy_da[0]["agent_us_median"] / da["agent_us_median"]

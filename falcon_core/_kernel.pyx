@@ -13,6 +13,7 @@ from falcon_core.exploration import lattice_point
 
 cimport numpy as cnp
 from libc.math cimport INFINITY, isfinite
+from cpython.mem cimport PyMem_Free, PyMem_Malloc
 from libc.string cimport memcmp, memcpy
 
 cnp.import_array()
@@ -95,6 +96,25 @@ cdef inline double* _data(cnp.ndarray array):
     return <double*> cnp.PyArray_DATA(array)
 
 
+cdef int _rows(object array) except -1:
+    if not isinstance(array, cnp.ndarray) or (<cnp.ndarray> array).ndim < 1:
+        raise ValueError("bind expects NumPy arrays")
+    return (<cnp.ndarray> array).shape[0]
+
+
+cdef void _check_array(str name, object array, int rows, int columns) except *:
+    """Refuse an array the kernel would index out of bounds: not float64, not C-contiguous, or the wrong shape."""
+    if not isinstance(array, np.ndarray):
+        raise ValueError(f"{name} is not a NumPy array")
+    a = array
+    cdef tuple shape = (rows,)
+    if columns:
+        shape = (rows, columns)
+    if a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable or tuple(a.shape) != shape:
+        raise ValueError(f"{name}: expected a writable C-contiguous float64 array of shape {shape}, "
+                         f"got {a.dtype} {tuple(a.shape)}")
+
+
 cdef bint load_unit_vector(object value, double* out, Py_ssize_t n):
     """Copy a C-contiguous float32 or float64 vector of ``n`` values in [0, 1] into ``out``; False otherwise."""
     cdef cnp.ndarray array
@@ -121,7 +141,8 @@ cdef bint load_unit_vector(object value, double* out, Py_ssize_t n):
 
 
 cdef bint load_mask(object mask, double* out, Py_ssize_t n):
-    """Copy a boolean mask of ``n`` entries (None: all valid) into ``out`` as 0/1; False unless one is valid."""
+    """Copy a mask of ``n`` booleans or int8/uint8 0/1 values (None: all valid) into ``out`` as 0/1; False
+    unless one is valid."""
     cdef cnp.ndarray array
     cdef char* m
     cdef Py_ssize_t a
@@ -133,7 +154,7 @@ cdef bint load_mask(object mask, double* out, Py_ssize_t n):
     if not isinstance(mask, cnp.ndarray):
         return False
     array = <cnp.ndarray> mask
-    if cnp.PyArray_TYPE(array) != cnp.NPY_BOOL or cnp.PyArray_NDIM(array) != 1:
+    if cnp.PyArray_TYPE(array) not in (cnp.NPY_BOOL, cnp.NPY_INT8, cnp.NPY_UINT8) or cnp.PyArray_NDIM(array) != 1:
         return False
     if array.shape[0] != n or not cnp.PyArray_ISCARRAY_RO(array):
         return False
@@ -291,10 +312,10 @@ cdef class Kernel:
     cdef const double* searched  # the state of the direct-access search under way
     cdef double x3[2]
     cdef double greedy3[2]
-    cdef double q_of[64]  # the look-ups of one decision, by action
-    cdef char looked_up[64]
-    cdef int node_of[64]
-    cdef int picks[64]
+    cdef double* q_of  # the look-ups of one decision, by action (n_actions entries each, heap-allocated)
+    cdef char* looked_up
+    cdef int* node_of
+    cdef int* picks
     # the last decision
     cdef readonly int last_node  # -1: none (random or uncommitted)
     cdef readonly double last_q  # NaN: none
@@ -311,8 +332,13 @@ cdef class Kernel:
         self.n_actions = n_actions
         self.action_dim = action_dim
         self.d2 = 2 * action_dim if self.continuous else n_actions
-        if not self.continuous and n_actions > 64:
-            raise ValueError(f"n_actions={n_actions} is not allowed by the compiled kernel: expected at most 64")
+        # the per-action buffers: any number of actions (no fixed-size arrays to overrun)
+        self.q_of = <double*> PyMem_Malloc(max(n_actions, 1) * sizeof(double))
+        self.looked_up = <char*> PyMem_Malloc(max(n_actions, 1) * sizeof(char))
+        self.node_of = <int*> PyMem_Malloc(max(n_actions, 1) * sizeof(int))
+        self.picks = <int*> PyMem_Malloc(max(n_actions, 1) * sizeof(int))
+        if not (self.q_of and self.looked_up and self.node_of and self.picks):
+            raise MemoryError("the compiled kernel could not allocate its per-action buffers")
         for k in range(3):
             self.alpha[k] = p["alpha"][k]
             self.beta[k] = p["beta"][k]
@@ -362,9 +388,30 @@ cdef class Kernel:
         self.last_q = float("nan")
         self.last_explored = False
 
+    def __dealloc__(self):
+        PyMem_Free(self.q_of)
+        PyMem_Free(self.looked_up)
+        PyMem_Free(self.node_of)
+        PyMem_Free(self.picks)
+
     def bind(self, list weights, list norms, list inverses, int n):
-        """Work on these arrays (FusionART's, capacity rows each) with ``n`` committed nodes; clears the caches."""
-        cdef int capacity = weights[0].shape[0]
+        """Work on these arrays (FusionART's, capacity rows each) with ``n`` committed nodes; clears the caches.
+
+        Every array is checked here, once per growth, so that no call can read or write outside
+        it: a wrong array raises ``ValueError`` and leaves the kernel bound as it was.
+        """
+        cdef int capacity, k
+        cdef int dims[3]
+        dims[0] = self.d1; dims[1] = self.d2; dims[2] = 2
+        if len(weights) != 3 or len(norms) != 3 or len(inverses) != 3:
+            raise ValueError("bind expects three weight, norm and inverse-denominator arrays, one per channel")
+        capacity = _rows(weights[0])
+        for k in range(3):
+            _check_array(f"weights[{k}]", weights[k], capacity, dims[k])
+            _check_array(f"norms[{k}]", norms[k], capacity, 0)
+            _check_array(f"inverses[{k}]", inverses[k], capacity, 0)
+        if n < 0 or n + 1 > capacity:
+            raise ValueError(f"n={n} committed nodes does not fit arrays of {capacity} rows (expected n + 1 <= rows)")
         self.arrays = weights + norms + inverses
         self.w1 = _data(weights[0]); self.w2 = _data(weights[1]); self.w3 = _data(weights[2])
         self.norm1 = _data(norms[0]); self.norm2 = _data(norms[1]); self.norm3 = _data(norms[2])
@@ -832,7 +879,11 @@ cdef class Kernel:
         """
         cdef int a = -1
         cdef double q, q_new, future, td
-        if not isfinite(reward) or not self.load_state(state, self.x1) or not self.load_action(action, self.x2, &a):
+        if self.n + 2 > self.capacity:  # a commit writes the next uncommitted row
+            raise ValueError(f"learn needs room for {self.n + 2} rows, the bound arrays have {self.capacity}: "
+                             "reserve and bind first")
+        if not (reward >= 0.0 and reward <= 1.0) or not self.load_state(state, self.x1) \
+                or not self.load_action(action, self.x2, &a):
             return float("nan")
         q = 0.0
         if not (done and self.terminal_direct):
@@ -905,14 +956,19 @@ cdef class BPKernel:
     cdef double* base
     cdef double* h
     cdef double* grad
-    cdef double q_of[64]
-    cdef double valid[64]
-    cdef int picks[64]
+    cdef cnp.ndarray action_buffers
+    cdef double* q_of
+    cdef double* valid
+    cdef cnp.ndarray pick_buffer
+    cdef int* picks
     cdef readonly double last_q  # NaN: explored
 
     def __cinit__(self, int state_dim, int n_actions, dict p):
-        if n_actions > 64:
-            raise ValueError(f"n_actions={n_actions} is not allowed by the compiled kernel: expected at most 64")
+        self.action_buffers = np.zeros(2 * max(n_actions, 1))  # any number of actions
+        self.q_of = _data(self.action_buffers)
+        self.valid = self.q_of + max(n_actions, 1)
+        self.pick_buffer = np.zeros(max(n_actions, 1), dtype=np.intc)
+        self.picks = <int*> cnp.PyArray_DATA(self.pick_buffer)
         self.state_dim = state_dim
         self.n_actions = n_actions
         self.hidden = p["hidden"]
@@ -932,7 +988,11 @@ cdef class BPKernel:
         self.last_q = float("nan")
 
     def bind(self, cnp.ndarray w1, cnp.ndarray w2, cnp.ndarray dw1, cnp.ndarray dw2):
-        """Work on these weight and momentum arrays (C-contiguous float64)."""
+        """Work on these weight and momentum arrays (C-contiguous float64), checked so no call leaves them."""
+        _check_array("w1", w1, self.rows, self.hidden)
+        _check_array("dw1", dw1, self.rows, self.hidden)
+        _check_array("w2", w2, self.hidden + 1, 0)
+        _check_array("dw2", dw2, self.hidden + 1, 0)
         self.arrays = [w1, w2, dw1, dw2]
         self.w1 = _data(w1); self.w2 = _data(w2); self.dw1 = _data(dw1); self.dw2 = _data(dw2)
 

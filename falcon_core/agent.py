@@ -71,6 +71,7 @@ class DiscreteAgent:
         self.rng = np.random.default_rng(seed)
         self.exploration = EpsilonSchedule(start, decay, floor)
         self.last_decision = Decision(None, None, False)
+        self.context: dict = {}  # what the caller records beside the agent (JSON values), saved and loaded with it
         self._all_valid = None if self.n_actions is None else np.ones(self.n_actions, dtype=bool)
 
     @property

@@ -43,8 +43,9 @@ def resolve_backend(name: str) -> str:
             )
         if not _warned:
             warnings.warn(
-                "falcon_core's compiled kernel is not built; running the NumPy backend (same results, "
-                "about ten times slower). Reinstall with a C compiler present to build it.",
+                "falcon_core's compiled kernel is not built; running the NumPy backend (same decisions, about 40 "
+                "times slower per step for direct code access at 42 nodes, 5 times for action enumeration at 700). "
+                "Reinstall with a C compiler present to build it.",
                 NumpyBackendWarning,
                 stacklevel=3,
             )

@@ -216,6 +216,7 @@ class BPQLearner(DiscreteAgent):
             "parameters": dataclasses.asdict(self.params),
             "rng_state": self.rng.bit_generator.state,
             "trial": self.exploration.trial,
+            "context": self.context,
         }
         arrays = {"w1": self.w1, "w2": self.w2, "dw1": self._dw1, "dw2": self._dw2}
         save_archive(path, header, arrays)
@@ -237,4 +238,5 @@ class BPQLearner(DiscreteAgent):
         agent._bind()
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
+        agent.context = dict(header.get("context") or {})
         return agent

@@ -113,9 +113,7 @@ class FusionART:
         self._norm = [np.full(self._capacity, float(c.field_dim)) for c in self.channels]
         self._inv = [1.0 / (c.alpha + n) for c, n in zip(self.channels, self._norm)]
         self._cache = [ActivationCache(c.field_dim, c.gamma, _CACHE_SLOTS, self._capacity) for c in self.channels]
-        self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.version = 0  # incremented by every change of the weights
-        self._make_views()
 
     # ----------------------------------------------------------------- read-only views
     @property
@@ -129,16 +127,20 @@ class FusionART:
         return self._n
 
     def weights(self, k: int) -> np.ndarray:
-        """Read-only view of channel ``k``'s weights, one row a node, the uncommitted node last."""
-        return self._views[k][0]
+        """Read-only view of channel ``k``'s weights, one row a node, the uncommitted node last.
+
+        Views are made on every call and never kept: growth replaces the arrays, so a kept view
+        would go stale.
+        """
+        return _read_only(self._w[k][: self._n + 1])
 
     def norms(self, k: int) -> np.ndarray:
         """Read-only view of |w_j^k| for every node (kept up to date incrementally)."""
-        return self._views[k][1]
+        return _read_only(self._norm[k][: self._n + 1])
 
     def inverse_denominator(self, k: int) -> np.ndarray:
         """Read-only view of 1 / (alpha_k + |w_j^k|) for every node, the factor of the choice function."""
-        return self._views[k][2]
+        return _read_only(self._inv[k][: self._n + 1])
 
     def one_hot_term(self, k: int, i: int) -> np.ndarray:
         """Channel k's choice term of the one-hot input e_i for every node: gamma_k w_j^k[i] / (alpha_k + |w_j^k|)."""
@@ -167,18 +169,9 @@ class FusionART:
 
     def committed(self, n: int) -> None:
         """Record that storage written in place now holds ``n`` committed nodes."""
+        if not 0 <= n < self._capacity:
+            raise ParameterError(f"n={n} committed nodes is not allowed: expected 0 to {self._capacity - 1}")
         self._n = n
-        self._make_views()
-
-    def _make_views(self) -> None:
-        views = []
-        for k in range(len(self.channels)):
-            n = self._n + 1
-            group = (self._w[k][:n], self._norm[k][:n], self._inv[k][:n])
-            for view in group:
-                view.flags.writeable = False
-            views.append(group)
-        self._views = views
 
     # ----------------------------------------------------------------- coding and activation
     def code(self, k: int, x: object, name: str = "input") -> np.ndarray:
@@ -200,7 +193,7 @@ class FusionART:
         key = coded.tobytes()
         slot = cache.find(key)
         if slot < 0:
-            slot = cache.fill(key, coded, *self._views[k][:3])
+            slot = cache.fill(key, coded, self.weights(k), self.norms(k), self.inverse_denominator(k))
         n = self._n + 1
         return Activation(cache.overlap[slot, :n], cache.term[slot, :n], cache.match[slot, :n], cache.fit[slot, :n])
 
@@ -268,7 +261,6 @@ class FusionART:
                 self._grow()
             for k in range(len(self.channels)):
                 self._w[k][self._n] = 1.0
-            self._make_views()
             self._refresh(j)
             self._refresh(self._n)
             self._bump()
@@ -309,7 +301,6 @@ class FusionART:
             norm = self._w[k][: n + 1].sum(axis=1)
             self._norm[k][: n + 1] = norm
             self._inv[k][: n + 1] = 1.0 / (c.alpha + norm)
-        self._make_views()
         self.version += 1
 
     def _grow(self) -> None:
@@ -351,6 +342,11 @@ class Activation(NamedTuple):
     term: np.ndarray  # gamma |x ^ w_j| / (alpha + |w_j|)
     match: np.ndarray  # |x ^ w_j| / |x|, 1 for the uncommitted node
     fit: np.ndarray  # |x ^ w_j| / |w_j|: 1 when node j's box contains x
+
+
+def _read_only(view: np.ndarray) -> np.ndarray:
+    view.flags.writeable = False
+    return view
 
 
 def _unit_values(values: list[float]) -> bool:

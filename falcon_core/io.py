@@ -36,25 +36,62 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
     """Write a file through ``write(handle)`` into a temporary file beside it, then rename it into place.
 
     The temporary file is created with mode 0o666, so the umask gives it the permissions of
-    any new file; on any error it is removed and ``path`` is left as it was.
+    any new file, and is fsync'ed before the rename (and the folder after it), so a crash or a
+    power loss never leaves a partial file under the final name; on any error it is removed
+    and ``path`` is left as it was.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    while True:
-        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
-        try:
-            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
-            break
-        except FileExistsError:
-            continue
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
+            try:
+                fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+                break
+            except FileExistsError:
+                continue
+    except OSError as error:
+        raise WriteError(target, error) from None
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())  # the data is on disk before the name says the file is complete
         os.replace(tmp, target)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(target, error) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    _sync_folder(target.parent)
     return target
+
+
+class WriteError(OSError):
+    """A file that could not be written, named as the caller asked for it (not by its temporary name)."""
+
+    def __init__(self, path: str | os.PathLike, cause: OSError) -> None:
+        reason = cause.strerror or str(cause) or type(cause).__name__
+        super().__init__(cause.errno, f"could not write {path}: {reason}")
+        self.path = Path(path)
+
+    def __str__(self) -> str:
+        return str(self.strerror)
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (a no-op where folders cannot be opened, as on Windows)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems refuse fsync on a folder; the rename itself is still atomic
+    finally:
+        os.close(fd)
 
 
 def load_archive(path: str | os.PathLike, expected_class: str | None = None) -> tuple[dict, dict[str, np.ndarray]]:

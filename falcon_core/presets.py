@@ -5,8 +5,9 @@
   ``FalconParameters``); chosen on seed group 0 of the minefield.
 - ``paper``: direct code access exactly as the IJCAI 2007 paper describes it, with its
   section-4 parameters. The paper complement-codes only the sonar part of its state; a caller
-  that wants the same passes those indices as ``complement_state`` (nothing is complement-coded
-  by default, since the preset cannot know the layout of another task's state).
+  that wants the same passes those indices as ``complement_state`` (the preset cannot know the
+  layout of another task's state, so like every preset it complement-codes the whole state
+  unless told otherwise; the minefield lab passes the sonar indices).
 - ``reference``: action enumeration as in the authors' released simulator: choice parameters
   0.1, the reward channel left out of the learning choice, look-ups without vigilance.
 - ``continuous``: direct code access over a continuous action channel: the defaults with state
@@ -31,7 +32,6 @@ from falcon_core.errors import ParameterError
 _PAPER = {
     "rho": (0.25, 0.2, 0.5),
     "terminal": "bootstrap",
-    "complement_state": "none",
     "containment": None,
     "q_window": None,
 }

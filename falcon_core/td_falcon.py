@@ -216,9 +216,7 @@ class TDFalcon(DiscreteAgent):
         p = self.params
         x1 = self._code_state(state, "state")
         x2 = self._code_action(action)
-        reward = float(reward)
-        if not np.isfinite(reward):
-            raise fail("reward", reward, "a finite number")
+        reward = _checked_reward(reward)
         q = self._q_coded(x1, x2)
         if done and p.terminal == "direct":
             q_new = min(1.0, max(0.0, reward))
@@ -508,14 +506,12 @@ class TDFalcon(DiscreteAgent):
         if art.reserve(art.n_nodes + 2):  # a commit writes the next uncommitted row
             self._kernel_version = -1  # new arrays: bind them
         self._sync_kernel()
-        reward = float(reward)
+        reward = _checked_reward(reward)
         done = bool(done)
         q_new = kernel.learn(state, action, reward, next_state, done, next_mask, next_action)
         if q_new != q_new:  # an input not in the kernel's form: check it (raising if it is invalid), convert
             state = self._checked_state(state, "state")
             action = self._checked_action(action)
-            if not np.isfinite(reward):
-                raise fail("reward", reward, "a finite number")
             if not done:
                 next_state = self._checked_state(next_state, "next_state")
                 if self.params.td_rule == "sarsa":
@@ -585,6 +581,7 @@ class TDFalcon(DiscreteAgent):
             "parameters": self.params.to_dict(),
             "rng_state": self.rng.bit_generator.state,
             "trial": self.exploration.trial,
+            "context": self.context,
         }
         arrays = {f"w{k}": np.array(self.art.weights(k)) for k in range(3)}
         arrays["wins"] = self.wins
@@ -618,6 +615,7 @@ class TDFalcon(DiscreteAgent):
         agent._wins = [int(v) for v in wins]
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
+        agent.context = dict(header.get("context") or {})
         return agent
 
 
@@ -628,6 +626,17 @@ class _MaskInputs(dict):
         value = np.frombuffer(key, dtype=bool).astype(np.float64)
         self[key] = value
         return value
+
+
+def _checked_reward(reward: object) -> float:
+    """The reward as a float in [0, 1], or the error: the bounded Q rule learns values in [0, 1] only."""
+    try:
+        value = float(reward)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not 0.0 <= value <= 1.0:
+        raise fail("reward", reward, "a number in [0, 1] (TD-FALCON's Q values and rewards lie in [0, 1])")
+    return value
 
 
 def _node(index: int, art: FusionART) -> int | None:

@@ -4,7 +4,7 @@ Importing the package registers ``Minefield-v0`` and ``MinefieldContinuous-v0``;
 gymnasium, pymunk and NumPy only. Experiments with agents live in ``physics_minefield.lab``.
 """
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import WrapperSpec, register, registry
 
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
@@ -13,12 +13,15 @@ from physics_minefield.motion import Move
 
 __all__ = ["Layout", "MinefieldContinuousEnv", "MinefieldEnv", "Move"]
 
-# the horizon is the environments' default max_steps; gymnasium.make(..., max_steps=N) wants max_episode_steps=N too
+# no registered TimeLimit: the environments end an episode themselves at max_steps (default 30), with
+# outcome="timeout"; gymnasium.make(..., max_episode_steps=N) sets their max_steps to N through OneHorizon (and a
+# different max_steps given too is refused)
+_ONE_HORIZON = (WrapperSpec("OneHorizon", "physics_minefield.horizon:OneHorizon", {}),)
 if "Minefield-v0" not in registry:
-    register(id="Minefield-v0", entry_point="physics_minefield.env:MinefieldEnv", max_episode_steps=30)
+    register(id="Minefield-v0", entry_point="physics_minefield.env:MinefieldEnv", additional_wrappers=_ONE_HORIZON)
 if "MinefieldContinuous-v0" not in registry:
     register(
         id="MinefieldContinuous-v0",
         entry_point="physics_minefield.continuous:MinefieldContinuousEnv",
-        max_episode_steps=30,
+        additional_wrappers=_ONE_HORIZON,
     )

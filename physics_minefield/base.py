@@ -19,18 +19,22 @@ from physics_minefield.noise import noisy_distances, parse_noise
 from physics_minefield.world import MINE, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
+DEFAULT_MAX_STEPS = 30  # decisions before a time-out, as in the paper
+
 
 class MinefieldBase(gym.Env):
     """The episode loop of the minefield task; subclasses supply the motion and the sensing."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    #: render_fps: the decision rate (one frame per decision); here the screen time of one move in the package's
+    #: own videos, 0.2 s, and in the continuous world its simulated seconds per decision
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
     def __init__(
         self,
         render_mode: str | None,
         size: int,
         n_mines: int,
-        max_steps: int,
+        max_steps: int | None,
         reward_scheme: str,
         noise: str,
         frame_size: int,
@@ -38,7 +42,7 @@ class MinefieldBase(gym.Env):
     ) -> None:
         check_field(size, n_mines)
         self.size, self.n_mines = size, n_mines
-        self.max_steps = check("max_steps", max_steps, Integer(1))
+        self.max_steps = check("max_steps", DEFAULT_MAX_STEPS if max_steps is None else max_steps, Integer(1))
         self.reward_scheme = check("reward_scheme", reward_scheme, OneOf(("delayed", "immediate")))
         self.noise = parse_noise(noise)
         self.sonar_filter = check("sonar_filter", sonar_filter, Integer(1, 100))
@@ -46,6 +50,7 @@ class MinefieldBase(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise MinefieldError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
         self.render_mode = render_mode
+        self._max_steps_given = max_steps is not None
         self.frame_size = check("frame_size", frame_size, Integer(16, 4096))
         self.world = MinefieldWorld(size)
         self.layout: Layout | None = None
@@ -108,10 +113,31 @@ class MinefieldBase(gym.Env):
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
+            gym.logger.warn(
+                "render() was called without a render mode: pass render_mode='rgb_array' when making the environment"
+            )
             return None
+        if self.layout is None:
+            raise RuntimeError("render() called before reset(): call env.reset() first")
         from render.draw import draw_scene
 
         return draw_scene(self.scene(), self.frame_size)
+
+    def adopt_time_limit(self, limit: int) -> None:
+        """Make the episode horizon one number: a ``TimeLimit`` of ``limit`` steps sets ``max_steps``.
+
+        The environment ends an episode itself (with ``outcome="timeout"``) at ``max_steps``; a
+        ``TimeLimit`` of another length would cut episodes without an outcome, so a ``max_steps``
+        given too that disagrees is refused.
+        """
+        if limit == self.max_steps:
+            return
+        if self._max_steps_given:
+            raise MinefieldError(
+                f"max_episode_steps={limit} and max_steps={self.max_steps} disagree: the environment ends an "
+                "episode at max_steps; give one of the two, or the same number to both"
+            )
+        self.max_steps = check("max_episode_steps", limit, Integer(1))
 
     # ----------------------------------------------------------------- hooks
     def _start(self) -> None:
@@ -179,7 +205,7 @@ class MinefieldBase(gym.Env):
 
     def _info(self) -> dict:
         info = {
-            "action_mask": self.action_masks(),
+            "action_mask": self.action_masks().astype(np.int8),  # int8, as Discrete.sample(mask=...) wants it
             "invalid_action": self._invalid,
             "shortest_distance": self._shortest_distance(),
             "steps": self.steps,
@@ -190,12 +216,15 @@ class MinefieldBase(gym.Env):
         return info
 
     def action_masks(self) -> np.ndarray:
-        """The valid actions now (5 booleans; none after a terminating step), as ``info["action_mask"]``.
+        """The valid actions now as 5 booleans (the method name is the one sb3-contrib's MaskablePPO looks for).
 
-        The method name is the one sb3-contrib's MaskablePPO looks for.
+        After a terminating step no action follows; the mask is then the moves that would be valid
+        from the final pose (every move when none would be), so it is never empty, and a vector
+        environment's client may sample from it at any step (its action is ignored by the reset).
         """
         if self.outcome in ("success", "mine", "wall"):
-            return np.zeros(5, dtype=bool)
+            final = self._valid_moves()
+            return final.copy() if final.any() else np.ones(5, dtype=bool)
         return self._mask.copy()
 
     def scene(self, hud: str = "") -> Scene:

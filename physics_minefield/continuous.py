@@ -69,8 +69,7 @@ class MinefieldContinuousEnv(MinefieldBase):
 
     ## Episode End
     ``terminated``: success, mine or wall (``outcome`` "success", "mine", "wall"); ``truncated``:
-    ``max_steps`` decisions ("timeout"). Registered with ``max_episode_steps=30``; with
-    ``gymnasium.make(..., max_steps=N)`` pass ``max_episode_steps=N`` too.
+    ``max_steps`` decisions ("timeout"); ``max_episode_steps`` sets ``max_steps``, as in ``Minefield-v0``.
 
     ## Arguments
     ``size``, ``n_mines``, ``max_steps``, ``reward_scheme``, ``noise``, ``sonar_filter`` as ``Minefield-v0``;
@@ -79,8 +78,9 @@ class MinefieldContinuousEnv(MinefieldBase):
     Steering outside [-1, 1] is refused, not clipped.
 
     ## Info
-    ``action_mask`` (5 booleans; all True under steering; none after a terminating step; also
-    ``env.action_masks()``), ``invalid_action`` (the move left the field), ``shortest_distance``
+    ``action_mask`` (5 values, int8 as ``action_space.sample(mask=...)`` wants them; all 1 under
+    steering; after a terminating step the moves valid from the final pose, never empty; also
+    ``env.action_masks()`` as booleans), ``invalid_action`` (the move left the field), ``shortest_distance``
     (straight-line distance to the target in moves of one cell), ``steps``, ``position``,
     ``heading`` (radians), and at the end ``outcome`` in {"success", "mine", "wall", "timeout"}.
 
@@ -88,7 +88,9 @@ class MinefieldContinuousEnv(MinefieldBase):
     - v0: dynamic vehicle, steering or five moves, continuous sonar. Package 0.2, same dynamics:
       sensor noise draws from a generator of its own (the fields of a seed no longer depend on
       the noise), a dropped-out ray reads 0, ``bearing_flip`` acts on every bearing encoding,
-      ``invalid_action`` in info, out-of-range steering refused. Then ``sonar_filter``.
+      ``invalid_action`` in info, out-of-range steering refused. Then ``sonar_filter``. Then, with
+      the same dynamics: the mask in info as int8 and never empty, ``render_fps`` one frame per
+      simulated decision, no registered ``TimeLimit`` (``max_episode_steps`` sets ``max_steps``).
     """
 
     def __init__(
@@ -96,7 +98,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         render_mode: str | None = None,
         size: int = 16,
         n_mines: int = 10,
-        max_steps: int = 30,
+        max_steps: int | None = None,
         reward_scheme: str = "delayed",
         controller: str = "steering",
         speed: float = 1.0,
@@ -117,6 +119,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
         self.speed_control = bool(speed_control)
         self.decision_seconds = float(check("decision_seconds", decision_seconds, Real(0.0, 10.0, low_open=True)))
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.decision_seconds}  # one frame a decision, real time
         self.substeps = check("substeps", substeps, Integer(1, 1000))
         if self.speed * self.decision_seconds / self.substeps > 0.25:
             raise MinefieldError(

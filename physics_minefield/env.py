@@ -67,9 +67,10 @@ class MinefieldEnv(MinefieldBase):
     ``terminated``: the vehicle reaches the target (``outcome="success"``) or touches a mine
     (``"mine"``). ``truncated``: ``max_steps`` moves made (``"timeout"``); a time-out is not a
     terminal state, so its ``action_mask`` is the true one. (The ``"wall"`` outcome exists only
-    in the continuous world: here a move off the field is not offered.) Registered with
-    ``max_episode_steps=30``; with ``gymnasium.make(..., max_steps=N)`` pass
-    ``max_episode_steps=N`` too.
+    in the continuous world: here a move off the field is not offered.) The environment owns the
+    horizon: ``gymnasium.make(..., max_steps=N)`` or ``max_episode_steps=N`` (which sets
+    ``max_steps``) both end the episode at step N with ``outcome="timeout"``; the two given with
+    different values are refused.
 
     ## Arguments
     ``size`` (4-256, default 16), ``n_mines`` (default 10), ``max_steps`` (default 30),
@@ -80,9 +81,11 @@ class MinefieldEnv(MinefieldBase):
     ``sonar_filter`` readings along the same line, see ``physics_minefield.filtering``).
 
     ## Info
-    ``action_mask`` (5 booleans, also ``env.action_masks()`` as sb3-contrib's MaskablePPO reads
-    it; none after a terminating step), ``invalid_action`` (the action was not offered: it
-    spent a step turning in place), ``shortest_distance`` (Chebyshev, start to target),
+    ``action_mask`` (5 values, int8 as ``action_space.sample(mask=...)`` wants them; after a
+    terminating step, when no action follows, the moves valid from the final pose, so it is never
+    empty; also ``env.action_masks()`` as booleans, as sb3-contrib's MaskablePPO reads it),
+    ``invalid_action`` (the action was not offered: it spent a step turning in place),
+    ``shortest_distance`` (Chebyshev, start to target),
     ``steps``, ``cell``, ``heading``, and at the end ``outcome``.
 
     Actions may be a Python int, a NumPy integer or a 0-d integer array (what a policy's
@@ -93,7 +96,10 @@ class MinefieldEnv(MinefieldBase):
       observations, rewards and masks on every clean step (a recorded 20,000-step trajectory
       checks it): sensor noise draws from a generator of its own, the mask at a time-out is the
       true one, ``invalid_action`` in info, ``action_masks()``, 0-d integer actions accepted.
-      Then the ``sonar_filter`` argument (its default, 1, changes nothing).
+      Then the ``sonar_filter`` argument (its default, 1, changes nothing). Then, with the same
+      dynamics: the mask in info as int8 and never empty, ``render_fps`` 5 (the decision rate of
+      the package's videos), no registered ``TimeLimit`` (the environment's own ``max_steps`` is
+      the one horizon, and ``max_episode_steps`` sets it).
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)
@@ -106,7 +112,7 @@ class MinefieldEnv(MinefieldBase):
         render_mode: str | None = None,
         size: int = 16,
         n_mines: int = 10,
-        max_steps: int = 30,
+        max_steps: int | None = None,
         reward_scheme: str = "delayed",
         sonar_mode: str = "grid",
         frame_size: int = 512,

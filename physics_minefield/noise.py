@@ -61,8 +61,10 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
             raise MinefieldError(f"noise {name}={value!r} is not allowed: expected a number") from None
         low, high = MODELS[name]
         if not np.isfinite(level) or level < low or (high is not None and level > high):
-            allowed = f"[{low}, {'inf' if high is None else high}]"
-            raise MinefieldError(f"noise {name}={value} is not allowed: expected a level in {allowed}")
+            allowed = f"a finite level >= {low}" if high is None else f"a level in [{low}, {high}]"
+            raise MinefieldError(f"noise {name}={value.strip()} is not allowed: expected {allowed}")
+        if any(model.name == name for model in models):
+            raise MinefieldError(f"noise {spec!r} is not allowed: model {name!r} is given twice; give each model once")
         models.append(NoiseModel(name, level))
     return tuple(models)
 

@@ -31,6 +31,8 @@ def temporary_beside(target: Path, suffix: str) -> Path:
             os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
         except FileExistsError:
             continue
+        except OSError as error:
+            raise RenderError(f"could not write {target}: {error.strerror or error}") from None
         return tmp
 
 

@@ -25,8 +25,14 @@ def save_png(frame: np.ndarray, path: str | os.PathLike) -> Path:
     check_folder(target)
     tmp = temporary_beside(target, ".png")
     try:
-        tmp.write_bytes(data.tobytes())
+        with open(tmp, "wb") as handle:
+            handle.write(data.tobytes())
+            handle.flush()
+            os.fsync(handle.fileno())
         return publish(tmp, target)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise RenderError(f"could not write {target}: {error.strerror or error}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

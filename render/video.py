@@ -7,6 +7,7 @@ written under a temporary name and renamed when closed: an error leaves no half-
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 from types import TracebackType
 
@@ -55,7 +56,7 @@ class VideoWriter:
                 bitrate=None,
                 output_params=["-preset", "veryfast", "-crf", "20"],
                 macro_block_size=2,
-                ffmpeg_log_level="error",
+                ffmpeg_log_level="quiet",  # a failure is reported once, by this writer
             )
             self._sink.send(None)
         else:
@@ -92,8 +93,13 @@ class VideoWriter:
         self.frames += 1
 
     def _named(self, error: BaseException) -> str:
-        """An encoder's message with its temporary file named as the file the caller asked for."""
-        return str(error).replace(str(self._tmp), str(self.path))
+        """An encoder's failure in one line, its temporary file named as the file the caller asked for."""
+        reason = _full_disk(self._tmp)
+        if reason:
+            return reason
+        lines = [line.strip() for line in str(error).replace(str(self._tmp), str(self.path)).splitlines()]
+        known = [line for line in lines if any(word in line for word in _CAUSES)]
+        return (known or [line for line in lines if line] or [type(error).__name__])[-1]
 
     def close(self) -> Path:
         """Finish the file and move it into place; returns its path."""
@@ -110,7 +116,19 @@ class VideoWriter:
             self.abort()
             raise RenderError(f"could not finish {self.path}: {self._named(error)}") from None
         self._sink = None
-        return publish(self._tmp, self.path)
+        # OpenCV's writers drop failed writes silently and ffmpeg can fail at its trailer: count what reached the file
+        found = _frames_in(self._tmp)
+        if found != self.frames:
+            reason = _full_disk(self._tmp) or "the encoder's writes did not all reach the file"
+            self.abort()
+            raise RenderError(f"could not write {self.path}: {reason} ({found} of {self.frames} frames written)")
+        try:
+            with open(self._tmp, "rb") as handle:
+                os.fsync(handle.fileno())
+            return publish(self._tmp, self.path)
+        except OSError as error:
+            self.abort()
+            raise RenderError(f"could not write {self.path}: {error.strerror or error}") from None
 
     def abort(self) -> None:
         """Stop writing and remove the partial file."""
@@ -132,6 +150,31 @@ class VideoWriter:
             self.close()
         else:
             self.abort()
+
+
+_CAUSES = ("No space left", "Permission denied", "Read-only file system", "File too large", "Disk quota")
+
+
+def _full_disk(path: Path) -> str:
+    """'no space left on device' when the file system holding ``path`` is full, else ''."""
+    try:
+        return "no space left on device" if shutil.disk_usage(path.parent or ".").free == 0 else ""
+    except OSError:
+        return ""
+
+
+def _frames_in(path: Path) -> int:
+    """How many frames OpenCV can read back from a video file (0 when it cannot open it)."""
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    count = 0
+    try:
+        while capture.isOpened() and capture.grab():
+            count += 1
+    finally:
+        capture.release()
+    return count
 
 
 MAX_SIDE = 8192  # pixels: the largest frame side (a tiled video of several 4096-pixel episodes fits)

@@ -112,6 +112,7 @@ class PolicyAgent:
         self.backend = "stable-baselines3"
         self.last_decision = Decision(None, None, False)
         self.n_nodes = sum(int(p.numel()) for p in model.policy.parameters())  # trainable parameters
+        self.context: dict = {}  # recorded beside the weights, as the lab's other agents do
 
     @property
     def epsilon(self) -> float:
@@ -138,7 +139,8 @@ class PolicyAgent:
         arrays = {
             name.replace(".", "/"): t.detach().cpu().numpy() for name, t in self.model.policy.state_dict().items()
         }
-        save_archive(path, {"class": type(self.model).__name__, "state_dim": self.state_dim}, arrays)
+        header = {"class": type(self.model).__name__, "state_dim": self.state_dim, "context": self.context}
+        save_archive(path, header, arrays)
 
 
 def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], PolicyAgent]:
@@ -182,6 +184,7 @@ class ScriptedAgent:
         self.backend = "rule"
         self.last_decision = Decision(None, None, False)
         self.n_nodes = 0
+        self.context: dict = {}
 
     @property
     def epsilon(self) -> float:
@@ -215,7 +218,7 @@ class ScriptedAgent:
     def save(self, path: object) -> None:
         from falcon_core.io import save_archive
 
-        save_archive(path, {"class": "ScriptedAgent", "state_dim": self.state_dim}, {})
+        save_archive(path, {"class": "ScriptedAgent", "state_dim": self.state_dim, "context": self.context}, {})
 
 
 def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], ScriptedAgent]:

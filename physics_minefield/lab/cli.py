@@ -8,10 +8,10 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from falcon_core import AgentFileError, ParameterError
+from falcon_core import AgentFileError, FalconParameters, ParameterError
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import AGENTS, BASELINES, ENVS, ExperimentConfig, load_toml
-from physics_minefield.lab.executors import Execution, StopRequested
+from physics_minefield.lab.executors import ClusterError, Execution, StopRequested
 from render.errors import RenderError
 
 #: the errors that mean "bad input": one line and exit code 2 (anything else keeps its traceback)
@@ -35,6 +35,16 @@ _ENV_OPTIONS = {
     "bearing": "bearing",
 }
 _FLOAT_PARAMS = ("learning_rate", "discount", "initial_q", "epsilon_start", "epsilon_decay", "epsilon_floor")
+_PARAM_HELP = {
+    "learning_rate": "TD learning rate of the Q update",
+    "discount": "TD discount of the next state's Q",
+    "initial_q": "Q of a state and action nothing is known about",
+    "epsilon_start": "first exploration rate",
+    "epsilon_decay": "fall of the exploration rate per trial",
+    "epsilon_floor": "lowest exploration rate",
+}
+#: options that only shape the training of a fresh agent
+_TRAINING_OPTIONS = ("trials", "preset", "alpha", "beta", "gamma", "rho", *_FLOAT_PARAMS, "param")
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -87,7 +97,10 @@ def _groups(text: str) -> tuple[int, ...]:
     try:
         for part in text.split(","):
             low, _, high = part.partition("-")
-            values += range(int(low), int(high or low) + 1)
+            first, last = int(low), int(high or low)
+            if last < first:
+                raise argparse.ArgumentTypeError(f"{text!r} is not allowed: the range {part!r} runs downward")
+            values += range(first, last + 1)
     except ValueError:
         raise argparse.ArgumentTypeError(bad) from None
     if not values or min(values) < 0 or len(set(values)) != len(values):
@@ -142,7 +155,9 @@ def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bo
     env.add_argument("--max-steps", type=int, help="decisions before a time-out (default 30)")
     env.add_argument("--reward", choices=("delayed", "immediate"), help="reward scheme (default delayed)")
     if noise:
-        env.add_argument("--noise", metavar="SPEC", help="sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1")
+        env.add_argument(
+            "--noise", metavar="SPEC", help="sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1 (default none)"
+        )
     env.add_argument(
         "--sonar-filter",
         type=int,
@@ -162,8 +177,14 @@ def _agent_options(parser: argparse.ArgumentParser) -> None:
     params.add_argument("--preset", help="paper, robust, reference, continuous or noisy (default: by agent and world)")
     for name in ("alpha", "beta", "gamma", "rho"):
         params.add_argument(f"--{name}", type=_triple, metavar="S,A,R", help=f"{name} per channel")
+    defaults = FalconParameters()
     for name in _FLOAT_PARAMS:
-        params.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float)
+        params.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            type=float,
+            help=f"{_PARAM_HELP[name]} (default {getattr(defaults, name):g}, or the preset's)",
+        )
     params.add_argument(
         "--param",
         type=_param,
@@ -340,9 +361,17 @@ def _cmd_video(args: argparse.Namespace) -> None:
         summary = "; ".join(f"{label} {', '.join(o)}" for label, o in info["outcomes"].items())
         print(f"wrote {info['path']}: {info['frames']} frames; outcomes {summary}")
         return
-    kind = args.agent if args.agent in AGENTS else "da"  # a saved agent: the configuration only sets the world
+    saved = args.agent not in AGENTS
+    if saved and Path(args.agent).is_file():  # a saved agent is not trained again: training options change nothing
+        given = [f"--{k.replace('_', '-')}" for k in _TRAINING_OPTIONS if getattr(args, k, None) not in (None, [])]
+        if given:
+            raise ParameterError(
+                f"{given[0]} has no effect with a saved agent (--agent {args.agent}): it is not trained again; "
+                "leave it out, or give --agent da, ae or bp to train a fresh one"
+            )
+    kind = "da" if saved else args.agent  # a saved agent: the configuration only sets the world
     config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), {**VIDEO, "agent": kind})
-    agent, env = trained_or_loaded(args.agent, config, progress=not args.quiet)
+    agent, env = trained_or_loaded(args.agent, config, not args.quiet, recorded_world=saved and not _env_given(args))
     info = record_video(agent, env, args.out, args.episodes, config.seed, settings, grid, not args.quiet)
     print(f"wrote {info['path']}: {info['frames']} frames, outcomes {', '.join(info['outcomes'])}")
 
@@ -368,7 +397,16 @@ def _cmd_rules_study(args: argparse.Namespace) -> None:
 def _cmd_explain(args: argparse.Namespace) -> None:
     from physics_minefield.lab.explain import explain
 
-    print(explain(args.agent_file, args.out, build_config(args, TRAIN)))
+    if args.mines is not None:
+        raise ParameterError(
+            "--mines has no effect on explain: a rule's thresholds depend on the world and its size only"
+        )
+    print(explain(args.agent_file, args.out, build_config(args, TRAIN) if _env_given(args) else None))
+
+
+def _env_given(args: argparse.Namespace) -> bool:
+    """Whether any environment option was given on the command line."""
+    return any(getattr(args, option, None) is not None for option in _ENV_OPTIONS)
 
 
 def _cmd_snapshot(args: argparse.Namespace) -> None:
@@ -441,7 +479,12 @@ def parser() -> argparse.ArgumentParser:
         choices=("train-noisy", "train-clean-test-noisy"),
         help="learn under the noise, or learn clean and test noisy (default train-noisy)",
     )
-    p.add_argument("--test-episodes", type=_positive, default=500, help="greedy test episodes (default 500)")
+    p.add_argument(
+        "--test-episodes",
+        type=_positive,
+        help="train-clean-test-noisy only: greedy noisy test episodes per run and level (default 500); under "
+        "train-noisy the trained agents are evaluated on --evaluation-episodes",
+    )
 
     p = command("demo", "the main job: train DA on the paper's field, print its curve, write plot and video", _cmd_demo)
     p.add_argument("--out", default="minefield-demo", help="output folder (default minefield-demo)")
@@ -452,7 +495,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
     p = command("video", "record greedy episodes of a freshly trained or a saved agent", _cmd_video)
-    p.add_argument("--agent", default="da", help="da, ae, bp (trained first), or PATH.npz of a saved agent")
+    p.add_argument(
+        "--agent",
+        default="da",
+        help="da, ae, bp (trained first), or PATH.npz of a saved agent, recorded in the world it was trained in "
+        "unless environment options are given (default da)",
+    )
     p.add_argument("--trials", type=_positive, help="training trials of a fresh agent (default 1500)")
     p.add_argument("--seed", type=_seed, help="seed of training and of the recorded fields (default 0)")
     p.add_argument("--episodes", type=_positive, default=5, help="episodes recorded (default 5)")
@@ -502,6 +550,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except USER_ERRORS as error:
         print(f"minefield: error: {error}", file=sys.stderr)
         return 2
+    except ClusterError as error:
+        print(f"minefield: error: {error}", file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, StopRequested) as stop:
         where = f" in {args.out}" if getattr(args, "out", None) else ""
         print(

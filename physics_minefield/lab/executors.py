@@ -5,6 +5,7 @@ Every run draws its seeds from ``(config.seed, run)``, so its result is the same
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -45,11 +46,16 @@ def execute_run(config_dict: dict, run: int) -> RunResult:
     evaluation = None
     if config.evaluation_episodes:
         evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))
+    agent.context = {"env": dataclasses.asdict(config.env)}  # the world it learned in, for video and explain
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "agent.npz"
         agent.save(path)
         data = path.read_bytes()
     return RunResult(run, records, data, time.perf_counter() - start, evaluation)
+
+
+class ClusterError(RuntimeError):
+    """A Dask cluster that went away during a run (the runs that finished are kept)."""
 
 
 class StopRequested(BaseException):
@@ -106,9 +112,10 @@ class Executor:
 
             try:
                 self.client = Client(self.execution.dask, timeout="10s")
-            except (OSError, TimeoutError) as error:
+            except (OSError, TimeoutError, ValueError, TypeError) as error:
                 raise ParameterError(
-                    f"dask={self.execution.dask!r}: cannot reach a Dask scheduler there ({error})"
+                    f"dask={self.execution.dask!r}: cannot reach a Dask scheduler there ({error}); expected an "
+                    "address like tcp://HOST:8786"
                 ) from None
         return self
 
@@ -165,7 +172,16 @@ class Executor:
         try:
             for future in dask_completed(list(futures)):
                 given.add(future)
-                yield futures[future], future.result()
+                try:
+                    result = future.result()
+                except Exception as error:
+                    if future.status == "error":
+                        raise  # the run itself failed: its own error
+                    raise ClusterError(
+                        f"dask={self.execution.dask!r}: the cluster stopped answering ({type(error).__name__}); "
+                        "the runs that had finished are kept: run the same command again to resume"
+                    ) from None
+                yield futures[future], result
         except BaseException:
             self.client.cancel([f for f in futures if not f.done()])
             for future, label in futures.items():

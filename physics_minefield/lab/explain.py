@@ -6,8 +6,8 @@ import os
 from pathlib import Path
 
 from falcon_core import ParameterError, Rule, TDFalcon, load_agent
-from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_env
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+from physics_minefield.lab.factories import check_agent_fits, make_env
 from physics_minefield.lab.names import BEARINGS, SONAR, action_names, feature_names, feature_ranges
 from physics_minefield.lab.storage import atomic_write_text, check_writable
 from render.plots import plot_boxes
@@ -20,12 +20,18 @@ def explain(agent_path: str | os.PathLike, out: str | os.PathLike, config: Exper
     agent = load_agent(agent_path)
     if not isinstance(agent, TDFalcon):
         raise ParameterError(f"agent={str(agent_path)!r} holds a {type(agent).__name__}: only TD-FALCON reads as rules")
+    recorded = agent.context.get("env")
+    if isinstance(recorded, dict):  # the world the agent learned in sets the thresholds its rules are read with
+        trained = EnvConfig(**recorded)
+        if config is not None and (config.env.kind, config.env.size) != (trained.kind, trained.size):
+            raise ParameterError(
+                f"agent={str(agent_path)!r} was trained in the {trained.kind} world of {trained.size} cells a side; "
+                f"its rules cannot be read for the {config.env.kind} world of {config.env.size}: leave out --env "
+                "and --size (they are read from the agent's file)"
+            )
+        config = ExperimentConfig(env=trained)
     env = make_env(config or ExperimentConfig())
-    if int(env.observation_space.shape[0]) != agent.state_dim:
-        raise ParameterError(
-            f"agent={str(agent_path)!r} reads {agent.state_dim} state values; this environment gives "
-            f"{env.observation_space.shape[0]}: name the environment it was trained in"
-        )
+    check_agent_fits(agent, env, str(agent_path))
     rules = agent.rules(feature_names(env), action_names(env), feature_ranges(env))
     ranked = sorted(rules, key=lambda r: -r.wins)
     folder = check_writable(out)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from falcon_core import BPQLearner, TDFalcon
+from falcon_core import BPQLearner, ParameterError, TDFalcon
 from physics_minefield.lab.config import ExperimentConfig, environment_class, resolved_params
 
 
@@ -27,6 +27,44 @@ def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | 
     else:
         actions = {"action_dim": int(env.action_space.shape[0])}
     return TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
+
+
+def check_agent_fits(agent: object, env: gym.Env, name: str) -> None:
+    """Refuse a saved agent that cannot act in ``env``: another state width or another kind of action."""
+    width = int(env.observation_space.shape[0])
+    world = _world_of(getattr(agent, "context", {}))
+    hint = f" (it was trained in {world})" if world else ""
+    if getattr(agent, "state_dim", width) != width:
+        raise ParameterError(
+            f"agent={name!r} reads {agent.state_dim} state values, but this environment gives {width}{hint}: "
+            "name the environment it was trained in"
+        )
+    steering = getattr(agent, "continuous", False)
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        if steering:
+            raise ParameterError(
+                f"agent={name!r} steers with a continuous action{hint}, but this environment takes "
+                f"{env.action_space.n} discrete moves: use --env continuous (its default controller steers)"
+            )
+        if getattr(agent, "n_actions", env.action_space.n) != env.action_space.n:
+            raise ParameterError(
+                f"agent={name!r} chooses among {agent.n_actions} actions{hint}, but this environment offers "
+                f"{env.action_space.n}"
+            )
+    elif not steering:
+        raise ParameterError(
+            f"agent={name!r} chooses among discrete moves{hint}, but this environment steers continuously: "
+            "use --env discrete, or --controller moves in the continuous world"
+        )
+
+
+def _world_of(context: dict) -> str:
+    env = context.get("env") if isinstance(context, dict) else None
+    if not isinstance(env, dict):
+        return ""
+    kind = env.get("kind", "discrete")
+    controller = env.get("controller") or ("steering" if kind == "continuous" else None)
+    return f"the {kind} world" + (f" with {controller}" if controller else "") + f", {env.get('size')} cells a side"
 
 
 def to_env_action(env: gym.Env, action: object) -> object:

@@ -13,8 +13,8 @@ from tqdm import tqdm
 
 from falcon_core import ParameterError, load_agent
 from falcon_core.agent import Agent
-from physics_minefield.lab.config import AGENTS, ExperimentConfig
-from physics_minefield.lab.factories import make_env, to_agent_action, to_env_action
+from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
+from physics_minefield.lab.factories import check_agent_fits, make_env, to_agent_action, to_env_action
 from physics_minefield.lab.trials import run_trials
 from render.draw import MAX_FRAME, MIN_FRAME, draw_scene, end_card
 from render.scene import Scene, interpolate
@@ -52,13 +52,16 @@ class VideoSettings:
         return max(1, round(self.fps * self.end_seconds))
 
 
-def trained_or_loaded(spec: str, config: ExperimentConfig, progress: bool = True) -> tuple[Agent, gym.Env]:
+def trained_or_loaded(
+    spec: str, config: ExperimentConfig, progress: bool = True, recorded_world: bool = False
+) -> tuple[Agent, gym.Env]:
     """A fresh agent trained for ``config.trials`` (``spec`` "da", "ae" or "bp") or one loaded from a file.
 
-    Returns it with the environment of ``config``; a saved agent must fit that environment.
+    Returns it with the environment of ``config``, or with ``recorded_world`` the one a saved agent
+    records it was trained in (when it records one); a saved agent must fit that environment.
     """
-    env = make_env(config)
     if spec in AGENTS:
+        env = make_env(config)
         with tqdm(total=config.trials, desc=f"training {spec}", unit="trial", disable=not progress) as bar:
             _, agent = run_trials(config, 0, progress=bar.update)
         return agent, env
@@ -67,12 +70,11 @@ def trained_or_loaded(spec: str, config: ExperimentConfig, progress: bool = True
             f"agent={spec!r} is not allowed: expected da, ae, bp (trained first) or the path of a saved agent (.npz)"
         )
     agent = load_agent(spec)
-    width = int(env.observation_space.shape[0])
-    if agent.state_dim != width:
-        raise ParameterError(
-            f"agent={spec!r} reads {agent.state_dim} state values, but this environment gives {width}: "
-            "record it in the environment it was trained in"
-        )
+    recorded = agent.context.get("env")
+    if recorded_world and isinstance(recorded, dict):
+        config = config.replace(env=EnvConfig(**recorded))
+    env = make_env(config)
+    check_agent_fits(agent, env, spec)
     return agent, env
 
 

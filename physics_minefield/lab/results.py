@@ -6,8 +6,10 @@ skips the runs already there, and refuses a folder that holds another configurat
 
 from __future__ import annotations
 
+import csv
 import json
 import os
+import secrets
 import shutil
 import sys
 from contextlib import ExitStack
@@ -25,6 +27,7 @@ from physics_minefield.lab.storage import (
     atomic_write_json,
     check_writable,
     read_csv,
+    source,
     versions,
 )
 from physics_minefield.lab.trials import TRIAL_COLUMNS
@@ -55,43 +58,80 @@ def _comparable(config_dict: dict) -> dict:
 
 
 def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) -> Path:
-    """Make ``out`` ready for ``config``: refuse another configuration's results unless ``force``."""
+    """Make ``out`` ready for ``config``: refuse another configuration's results, or results made by other
+    code, unless ``force``; a ``config.json`` that cannot be read is refused whatever ``force`` says."""
     folder = check_writable(out)
     existing = folder / "config.json"
     if existing.exists():
-        try:
-            stored = json.loads(existing.read_text())["config"]
-            # fill fields and parameters added since with today's defaults (a new one at its default changes
-            # nothing), but keep the stored resolved parameters: a preset whose values changed is another run
-            previous = ExperimentConfig.from_dict(stored).to_dict()
-            if "resolved_params" in stored:
-                previous["resolved_params"] = {**previous["resolved_params"], **stored["resolved_params"]}
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-            previous = None
-        if previous is None or _comparable(previous) != _comparable(config.to_dict()):
+        stored, made_by = _read_config(existing)
+        # fill fields and parameters added since with today's defaults (a new one at its default changes
+        # nothing), but keep the stored resolved parameters: a preset whose values changed is another run
+        previous = ExperimentConfig.from_dict(stored).to_dict()
+        if "resolved_params" in stored:
+            previous["resolved_params"] = {**previous["resolved_params"], **stored["resolved_params"]}
+        problem = None
+        if _comparable(previous) != _comparable(config.to_dict()):
+            problem = "results of a different configuration"
+        elif made_by.get("sha256") != source()["sha256"]:
+            problem = f"results made by other code ({_describe(made_by)}; this code: {_describe(source())})"
+        if problem is not None:
             if not force:
                 raise ConfigMismatchError(
-                    f"out={str(out)!r} holds results of a different configuration: choose another folder, "
-                    "or force=True (--force) to discard them"
+                    f"out={str(out)!r} holds {problem}: choose another folder, or force=True (--force) to discard them"
                 )
             shutil.rmtree(folder / "runs", ignore_errors=True)
             for name in ("trials.csv", "blocks.csv", "summary.json"):
                 (folder / name).unlink(missing_ok=True)
             for stale in folder.glob("agent-run*.npz"):
                 stale.unlink()
-    atomic_write_json(existing, {"config": config.to_dict(), "versions": versions()})
+    atomic_write_json(existing, {"config": config.to_dict(), "versions": versions(), "source": source()})
     return folder
 
 
+def _read_config(path: Path) -> tuple[dict, dict]:
+    """The stored configuration and source provenance of a results folder; refuses a file it cannot read."""
+    try:
+        data = json.loads(path.read_text())
+        stored = data["config"]
+        ExperimentConfig.from_dict(stored)
+        made_by = data.get("source") or {}
+        if not isinstance(made_by, dict):
+            raise TypeError("source is not a table")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise ParameterError(
+            f"{path} cannot be read ({type(error).__name__}: {error}); nothing was changed: move that folder "
+            "away or repair the file (--force never deletes results it cannot read)"
+        ) from None
+    return stored, made_by
+
+
+def _describe(made_by: dict) -> str:
+    if not made_by.get("sha256"):
+        return "not recorded (made before provenance was kept)"
+    text = f"sources {made_by['sha256'][:12]}"
+    if made_by.get("git_commit"):
+        text += f", git {made_by['git_commit'][:12]}{' with changes' if made_by.get('git_modified') else ''}"
+    return text
+
+
 def finished_runs(folder: Path, config: ExperimentConfig) -> list[int]:
-    """The runs whose files are already complete in ``folder`` (the trial table is written last)."""
-    return [
-        r
-        for r in range(config.runs)
-        if (folder / "runs" / f"run{r}.csv").exists()
-        and (folder / f"agent-run{r}.npz").exists()
-        and (not config.evaluation_episodes or (folder / "runs" / f"eval{r}.json").exists())
-    ]
+    """The runs whose files are complete in ``folder``: a trial table with every trial, the agent, and the
+    greedy evaluation when there is one. A run whose files exist but are incomplete is not finished."""
+    return [r for r in range(config.runs) if _run_complete(folder, config, r)]
+
+
+def _run_complete(folder: Path, config: ExperimentConfig, run: int) -> bool:
+    table = folder / "runs" / f"run{run}.csv"
+    agent = folder / f"agent-run{run}.npz"
+    evaluation = folder / "runs" / f"eval{run}.json"
+    try:
+        if not agent.exists() or agent.stat().st_size == 0 or len(read_csv(table)) != config.trials:
+            return False
+        if config.evaluation_episodes:
+            return isinstance(json.loads(evaluation.read_text()).get("success"), (int, float))
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError, csv.Error):
+        return False
+    return True
 
 
 def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: Execution = Execution()) -> dict:
@@ -134,7 +174,12 @@ def run_experiment(config: ExperimentConfig, out: str | Path, execution: Executi
 
 
 class FolderLock:
-    """A lock file in an output folder, holding the writer's process id; a stale lock is taken over."""
+    """A lock file in an output folder, holding the writer's process id; a stale lock is taken over.
+
+    The lock is made complete (the process id written and synced) under a temporary name and
+    then hard-linked to its name, which fails if the name exists: a second starter never sees
+    an empty lock. A holder that cannot be probed counts as alive.
+    """
 
     NAME = ".minefield.lock"
 
@@ -142,35 +187,68 @@ class FolderLock:
         self.path = Path(folder) / self.NAME
 
     def __enter__(self) -> FolderLock:
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = _lock_holder(self.path)
-                if holder is not None and holder != os.getpid():
+        tmp = self.path.with_name(f"{self.NAME}.{os.getpid()}.{secrets.token_hex(4)}")
+        try:
+            tmp.write_text(f"{os.getpid()}\n")
+            for _ in range(3):
+                try:
+                    os.link(tmp, self.path)
+                    return self
+                except FileExistsError:
+                    holder = _lock_holder(self.path)
+                    if holder == "gone":
+                        self.path.unlink(missing_ok=True)  # a stale lock of a process that is gone
+                        continue
+                    if holder == os.getpid():
+                        raise ParameterError(
+                            f"out={str(self.path.parent)!r} is already being written by this process"
+                        ) from None
                     raise ParameterError(
                         f"out={str(self.path.parent)!r} is being written by another minefield command "
-                        f"(process {holder}): wait for it to finish, or choose another folder"
+                        f"({'process ' + str(holder) if isinstance(holder, int) else holder}; lock file "
+                        f"{self.path}): wait for it to finish, choose another folder, or remove the lock file "
+                        "if no minefield command is writing there"
                     ) from None
-                self.path.unlink(missing_ok=True)  # a stale lock of a process that is gone
-                continue
-            with os.fdopen(fd, "w") as handle:
-                handle.write(f"{os.getpid()}\n")
-            return self
-        raise ParameterError(f"out={str(self.path.parent)!r}: could not take the lock file {self.NAME}")
+            raise ParameterError(f"out={str(self.path.parent)!r}: could not take the lock file {self.path}")
+        except OSError as error:
+            raise OSError(f"could not write the lock file {self.path}: {error.strerror or error}") from None
+        finally:
+            tmp.unlink(missing_ok=True)
 
     def __exit__(self, *exc: object) -> None:
         self.path.unlink(missing_ok=True)
 
 
-def _lock_holder(path: Path) -> int | None:
-    """The live process that holds a lock file, or None when the lock is stale."""
+def _lock_holder(path: Path) -> int | str:
+    """Who holds a lock file: a live process id, "gone" when the lock is stale, or why it cannot be told."""
     try:
-        pid = int(path.read_text().split()[0])
+        text = path.read_text()
+    except FileNotFoundError:
+        return "gone"  # released while we looked
+    except OSError as error:
+        return f"unreadable: {error.strerror}"
+    try:
+        pid = int(text.split()[0])
+    except (ValueError, IndexError):
+        return "a lock of unknown content"
+    try:
         os.kill(pid, 0)
-    except (OSError, ValueError, IndexError):
-        return None
+    except ProcessLookupError:
+        return "gone"
+    except OSError:
+        return pid  # it exists but may not be probed (another user's): alive
+    if not _could_be_minefield(pid):
+        return "gone"  # the id was reused by a program that is not a minefield command
     return pid
+
+
+def _could_be_minefield(pid: int) -> bool:
+    """False only when the process is known to be a program other than Python (Linux's /proc tells)."""
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes().lower()
+    except OSError:
+        return True
+    return not command or b"python" in command or b"minefield" in command
 
 
 def load_trials(folder: Path, runs: int) -> list[list[dict]]:
@@ -197,6 +275,7 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
     summary = {
         "config": config.to_dict(),
         "versions": versions(),
+        "source": source(),
         "blocks": across_runs(per_run_blocks),
         "late_trials": min(config.trials, LATE_TRIALS),
         "late_success_per_run": [round(s["success"], 4) for s in late],

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import csv
+import functools
+import hashlib
+import importlib
 import io
 import json
 import os
 import platform
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable, Sequence
@@ -66,6 +70,47 @@ def versions() -> dict:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
+
+
+#: the packages whose sources make a run's results (their .py and .pyx files are hashed)
+SOURCE_PACKAGES = ("falcon_core", "physics_minefield", "render")
+
+
+@functools.cache
+def source() -> dict:
+    """Which code made a result: a SHA-256 of the packages' sources and, in a git checkout, the revision.
+
+    The hash covers every ``.py`` and ``.pyx`` file of the three packages (paths and contents), so
+    two results with the same hash were made by the same code whatever the version number says.
+    """
+    digest = hashlib.sha256()
+    roots = [Path(importlib.import_module(name).__file__).parent for name in SOURCE_PACKAGES]
+    for root in roots:
+        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".pyx") and "__pycache__" not in p.parts):
+            digest.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
+            digest.update(path.read_bytes())
+            digest.update(b"\0")
+    return {"sha256": digest.hexdigest(), **_git_revision(roots[0].parent)}
+
+
+def _git_revision(folder: Path) -> dict:
+    """The git commit of a checkout holding the packages, and whether their files differ from it ({} otherwise)."""
+    if not (folder / ".git").exists():
+        return {}
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        changes = subprocess.run(
+            ["git", "-C", str(folder), "status", "--porcelain", "--", *SOURCE_PACKAGES],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    return {"git_commit": commit, "git_modified": bool(changes)}
 
 
 def check_writable(folder: str | os.PathLike) -> Path:

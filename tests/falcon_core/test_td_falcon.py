@@ -72,7 +72,7 @@ def test_exactly_one_of_n_actions_and_action_dim():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.lists(st.tuples(st.floats(-2.0, 3.0), st.booleans(), st.integers(0, 2)), min_size=1, max_size=40),
+    st.lists(st.tuples(st.floats(0.0, 1.0), st.booleans(), st.integers(0, 2)), min_size=1, max_size=40),
     st.sampled_from(["q", "sarsa"]),
 )
 def test_bounded_q_stays_in_unit_interval(transitions, rule):
@@ -269,7 +269,7 @@ def test_paper_preset_is_exactly_spec_section_2():
     assert p.gamma == pytest.approx((1 / 3, 1 / 3, 1 / 3)) and p.rho == (0.25, 0.2, 0.5)
     assert (p.learning_rate, p.discount, p.initial_q) == (0.5, 0.9, 0.5)
     assert (p.epsilon_start, p.epsilon_decay, p.epsilon_floor) == (0.5, 0.0005, 0.005)
-    assert p.complement_state == "none"  # the caller names the entries: on the minefield, the five sonar readings
+    assert p.complement_state == "all"  # the caller names the entries: on the minefield, the five sonar readings
     assert p.verify_margin is None and p.containment is None and p.q_window is None and p.selection_q_floor is None
     assert not p.perfect_mismatch
     assert p.td_rule == "q" and p.bound == "upper" and p.terminal == "bootstrap"

@@ -55,7 +55,7 @@ def test_other_actions_are_refused_with_a_message(action):
         env.step(action)
 
 
-def test_a_time_out_keeps_the_true_mask_and_only_a_terminated_step_has_none():
+def test_a_time_out_keeps_the_true_mask_and_a_terminated_step_has_its_final_poses():
     env = MinefieldEnv(max_steps=1)
     _, info = env.reset(options={"layout": {**CORNER, "heading": 4}})  # facing south from a corner
     _, _, terminated, truncated, info = env.step(2)
@@ -65,7 +65,8 @@ def test_a_time_out_keeps_the_true_mask_and_only_a_terminated_step_has_none():
     env = MinefieldEnv()
     env.reset(options={"layout": {"vehicle": (3, 3), "heading": 4, "target": (3, 9), "mines": [(3, 4)]}})
     _, _, terminated, _, info = env.step(2)
-    assert terminated and info["outcome"] == "mine" and not info["action_mask"].any()
+    assert terminated and info["outcome"] == "mine"
+    assert env.cell == (3, 4) and info["action_mask"].all()  # facing south in the open: every move would stay on
 
 
 def test_an_invalid_action_is_flagged():
@@ -79,8 +80,9 @@ def test_an_invalid_action_is_flagged():
 
 
 @pytest.mark.parametrize("env_id", ["Minefield-v0", "MinefieldContinuous-v0"])
-def test_registered_with_the_horizon(env_id):
-    assert gym.spec(env_id).max_episode_steps == 30
+def test_registered_without_a_time_limit_of_its_own_the_horizon_is_the_environments(env_id):
+    assert gym.spec(env_id).max_episode_steps is None
+    assert gym.make(env_id).unwrapped.max_steps == 30
 
 
 def fields(env, seed: int, episodes: int = 20) -> list:

@@ -94,7 +94,9 @@ def test_bad_noise_specs(spec, message):
 @pytest.mark.parametrize("protocol", ["train-noisy", "train-clean-test-noisy"])
 def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protocol, capsys):
     base = ExperimentConfig(trials=15, runs=2, seed=0)
-    spec = dict(agents=("da", "bp"), model="sonar_gauss", levels=(0.0, 1.0), protocol=protocol, test_episodes=5)
+    spec = dict(agents=("da", "bp"), model="sonar_gauss", levels=(0.0, 1.0), protocol=protocol)
+    if protocol != "train-noisy":
+        spec["test_episodes"] = 5
     rows = noise_sweep(tmp_path, base, **spec, execution=Execution(progress=False))
     table = read_csv(tmp_path / "sweep.csv")
     assert tuple(table[0]) == SWEEP_COLUMNS and len(table) == len(rows) == 2 * 2 * 2

@@ -28,8 +28,6 @@ TINY = {  # options added to each command so that it finishes in seconds
         "2",
         "--evaluation-episodes",
         "2",
-        "--test-episodes",
-        "2",
     ],
     "continuous": ["--trials", "6", "--runs", "1", "--size", "6", "--mines", "2", "--evaluation-episodes", "2"],
     "video": ["--trials", "8", "--px", "64", "--size", "6", "--mines", "2"],

@@ -13,6 +13,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from falcon_core import ParameterError, load_agent
 from falcon_core.presets import preset_values
 from physics_minefield.lab.baselines import DEEP, require_baselines
@@ -26,6 +28,7 @@ from physics_minefield.noise import MODELS
 from render.plots import plot_bands
 
 PROTOCOLS = ("train-noisy", "train-clean-test-noisy")
+DEFAULT_TEST_EPISODES = 500  # greedy noisy test episodes of an agent trained clean
 SWEEP_COLUMNS = ("agent", "group", "level", "run", "success", "mine", "timeout", "nodes")
 
 
@@ -60,7 +63,7 @@ def noise_sweep(
     model: str = "sonar_gauss",
     levels: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0),
     protocol: str = "train-noisy",
-    test_episodes: int = 500,
+    test_episodes: int | None = None,
     groups: tuple[int, ...] = (0,),
     execution: Execution = Execution(),
 ) -> list[dict]:
@@ -80,12 +83,19 @@ def noise_sweep(
         )
     if any(agent in DEEP for agent, _ in specs.values()):
         require_baselines()
+    if protocol == "train-noisy" and test_episodes is not None:
+        raise ParameterError(
+            f"test_episodes={test_episodes!r} is not allowed with protocol='train-noisy': agents trained under the "
+            "noise are evaluated on the configuration's evaluation_episodes (--evaluation-episodes)"
+        )
+    test_episodes = DEFAULT_TEST_EPISODES if test_episodes is None else test_episodes
     if isinstance(test_episodes, bool) or not isinstance(test_episodes, int) or test_episodes < 1:
         raise ParameterError(f"test_episodes={test_episodes!r} is not allowed: expected an integer >= 1")
     low, high = MODELS[model]
     for level in levels:
-        if level < low or (high is not None and level > high):
-            raise ParameterError(f"levels={level:g} is not allowed for {model}: expected values in [{low}, {high}]")
+        if not np.isfinite(level) or level < low or (high is not None and level > high):
+            allowed = f"finite values >= {low}" if high is None else f"values in [{low}, {high}]"
+            raise ParameterError(f"levels={level:g} is not allowed for {model}: expected {allowed}")
     root = Path(out)
     rows: list[dict] = []
     cells = [(a, g) for a in agents for g in groups]
