@@ -48,16 +48,41 @@ def plot_bands(
     percent: bool = False,
 ) -> None:
     """Plot mean with a shaded 95% band, one line per label: ``(x values, means, ci95 half-widths)``."""
+    ranges = {
+        label: (x, means, [m - h for m, h in zip(means, half)], [m + h for m, h in zip(means, half)])
+        for label, (x, means, half) in series.items()
+    }
+    plot_ranges(ranges, path, xlabel, ylabel, title, percent)
+
+
+def plot_ranges(
+    series: Mapping[str, tuple[Sequence[float], Sequence[float], Sequence[float], Sequence[float]]],
+    path: str | os.PathLike,
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    percent: bool = False,
+    step: bool = False,
+) -> None:
+    """Plot a line with a shaded band, one per label: ``(x values, values, band lows, band highs)``.
+
+    ``step`` draws a staircase (a performance profile); the band may be asymmetric (a bootstrap interval).
+    """
     figure = Figure(figsize=(6.4, 4.2), dpi=120)  # drawn off-screen; the caller's pyplot backend is left alone
     FigureCanvasAgg(figure)
     axes = figure.subplots()
     scale = 100.0 if percent else 1.0
-    for colour, (label, (x, means, half)) in zip(COLOURS * 4, series.items()):
-        m = [v * scale for v in means]
-        h = [v * scale for v in half]
-        axes.plot(x, m, marker="o", markersize=3, color=colour, label=label)
+    for colour, (label, (x, values, lows, highs)) in zip(COLOURS * 4, series.items()):
+        drawn = dict(drawstyle="steps-post") if step else dict(marker="o", markersize=3)
+        axes.plot(x, [v * scale for v in values], color=colour, label=label, **drawn)
         axes.fill_between(
-            x, [a - b for a, b in zip(m, h)], [a + b for a, b in zip(m, h)], color=colour, alpha=0.18, linewidth=0
+            x,
+            [v * scale for v in lows],
+            [v * scale for v in highs],
+            color=colour,
+            alpha=0.18,
+            linewidth=0,
+            step="post" if step else None,
         )
     axes.set_xlabel(xlabel)
     axes.set_ylabel(ylabel)

@@ -254,6 +254,7 @@ ABLATION = {"agent": "da", "trials": 3000, "runs": 10}
 SWEEP = {"trials": 3000, "runs": 5}
 CONTINUOUS = {"trials": 3000, "runs": 5, "env": {"kind": "continuous"}}  # each arm sets its controller
 VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
+TUNE = {"agent": "da", "trials": 3000, "runs": 5}
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
@@ -329,6 +330,32 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         execution=_execution(args),
     )
     print(f"{len(rows)} rows in {Path(args.out) / 'sweep.csv'}; plots sweep_success.png, sweep_nodes.png")
+
+
+def _cmd_tune(args: argparse.Namespace) -> None:
+    from physics_minefield.lab.tune import TuneSettings, parse_dimension, space_from_toml, tune
+
+    space = [parse_dimension(text) for text in args.space]
+    if args.space_file:
+        space += space_from_toml(args.space_file)
+    settings = TuneSettings(
+        n_trials=args.n_trials,
+        objective=args.objective,
+        report_every=args.report_every,
+        prune=not args.no_prune,
+        storage=args.storage,
+        study_name=args.study_name,
+    )
+    groups = tuple(g for g in args.seed_groups if g != 0) or (1, 2)
+    print(tune(args.out, build_config(args, TUNE), space, settings, groups, _execution(args)))
+
+
+def _cmd_report(args: argparse.Namespace) -> None:
+    from physics_minefield.lab.webpage import write_index
+
+    if not Path(args.folder).is_dir():
+        raise ParameterError(f"folder={args.folder!r} is not allowed: expected a results folder that exists")
+    print(f"wrote {write_index(args.folder)}")
 
 
 def _cmd_demo(args: argparse.Namespace) -> None:
@@ -486,6 +513,45 @@ def parser() -> argparse.ArgumentParser:
         "train-noisy the trained agents are evaluated on --evaluation-episodes",
     )
 
+    p = command(
+        "tune",
+        "choose parameters with Optuna on seed group 0, then run the best on held-out groups",
+        _cmd_tune,
+    )
+    _experiment_options(p, TUNE, agent=True)
+    _env_options(p)
+    _agent_options(p)
+    _run_options(p)
+    p.add_argument(
+        "--space",
+        action="append",
+        default=[],
+        metavar="NAME=LOW:HIGH[:log]|NAME=A,B,C",
+        help="a tuned parameter: an agent parameter, one channel like beta[0], or env.FIELD (repeatable)",
+    )
+    p.add_argument(
+        "--space-file", metavar="FILE", help="a TOML [space] table of name = {low, high[, log]} or {choices}"
+    )
+    p.add_argument(
+        "--n-trials", type=_positive, default=20, help="samples in the study (a rerun continues; default 20)"
+    )
+    p.add_argument(
+        "--objective",
+        default="late",
+        help="maximised: a weighted sum of late, early, greedy, nodes and us_agent, e.g. late-0.001*nodes "
+        "(default late: success in the last 1000 trials)",
+    )
+    p.add_argument(
+        "--report-every", type=_positive, default=500, help="trials between learning-curve reports (default 500)"
+    )
+    p.add_argument("--no-prune", action="store_true", help="never stop a poor sample early")
+    p.add_argument(
+        "--storage",
+        metavar="URL",
+        help="an Optuna storage shared by several processes or machines (default: sqlite in --out)",
+    )
+    p.add_argument("--study-name", default="minefield-tune", help="the study's name in its storage")
+
     p = command("demo", "the main job: train DA on the paper's field, print its curve, write plot and video", _cmd_demo)
     p.add_argument("--out", default="minefield-demo", help="output folder (default minefield-demo)")
     p.add_argument("--trials", type=_positive, default=1500, help="training trials (default 1500)")
@@ -533,6 +599,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("agent_file", metavar="AGENT.npz", help="a saved TD-FALCON agent")
     p.add_argument("--out", default="explain", help="output folder (default explain)")
     _env_options(p, fields=False)
+
+    p = command("report", "write index.html: a folder's reports, figures and videos as one page", _cmd_report)
+    p.add_argument("folder", metavar="DIR", help="a results folder (of any command)")
 
     p = command("snapshot", "draw a freshly drawn field to a PNG", _cmd_snapshot)
     p.add_argument("--out", required=True, help="FILE.png (its folder must exist)")

@@ -12,8 +12,16 @@ from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.recording import VideoSettings, record_video
 from physics_minefield.lab.stats import across_runs, blocks
-from physics_minefield.lab.storage import atomic_write_csv, atomic_write_json, check_writable, versions
+from physics_minefield.lab.storage import (
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_text,
+    check_writable,
+    source,
+    versions,
+)
 from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
+from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
 
 
@@ -33,7 +41,7 @@ def demo(
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ParameterError(f"episodes={episodes!r} is not allowed: expected an integer >= 1")
     folder = check_writable(out)
-    atomic_write_json(folder / "config.json", {"config": config.to_dict(), "versions": versions()})
+    atomic_write_json(folder / "config.json", {"config": config.to_dict(), "versions": versions(), "source": source()})
     if not video:
         (folder / "episodes.mp4").unlink(missing_ok=True)  # a video of an earlier demo would not match
     with tqdm(total=trials, desc="training DA", unit="trial", disable=not progress, file=sys.stderr) as bar:
@@ -68,7 +76,9 @@ def demo(
             progress=progress,
         )
         text += f"\n\ngreedy episodes in {info['path']}: {', '.join(info['outcomes'])}"
-    text += f"\nwrote {folder}/: learning_curve.png, trials.csv, agent.npz, config.json" + (
+    atomic_write_text(folder / "demo.md", f"# Demo: direct code access, {trials} trials\n\n```\n{text}\n```\n")
+    write_index(folder)
+    text += f"\nwrote {folder}/: learning_curve.png, trials.csv, agent.npz, config.json, demo.md, index.html" + (
         ", episodes.mp4" if video else ""
     )
     return text

@@ -12,7 +12,7 @@ import signal
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -105,6 +105,7 @@ class Executor:
     def __init__(self, execution: Execution) -> None:
         self.execution = execution
         self.client = None
+        self.processes: ProcessPoolExecutor | None = None
 
     def __enter__(self) -> Executor:
         if self.execution.dask:
@@ -120,54 +121,66 @@ class Executor:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        if self.processes is not None:
+            self.processes.shutdown()
+            self.processes = None
         if self.client is not None:
             self.client.close()
 
     def run(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
         """Yield (label, result) as runs finish."""
+        yield from self.map(execute_run, [(label, (config, run)) for label, config, run in tasks])
+
+    def map(self, function: Callable, calls: list[tuple[object, tuple]]) -> Iterator[tuple[object, object]]:
+        """Call ``function(*args)`` for every (key, args) where ``Execution`` says; yield (key, result) as each
+        finishes. ``function`` must be importable by name (a module-level function) for the pool and Dask."""
         previous = signal.getsignal(signal.SIGTERM)
         main = threading.current_thread() is threading.main_thread()
         if main:
             signal.signal(signal.SIGTERM, _raise_stop)
         try:
             if self.client is not None:
-                yield from self._dask(tasks)
-            elif self.execution.workers > 1 and len(tasks) > 1:
-                yield from self._pool(tasks)
+                yield from self._dask(function, calls)
+            elif self.execution.workers > 1 and len(calls) > 1:
+                yield from self._pool(function, calls)
             else:
-                for label, config, run in tasks:
-                    yield label, execute_run(config, run)
+                for key, args in calls:
+                    yield key, function(*args)
         finally:
             if main:
                 signal.signal(signal.SIGTERM, previous)
 
-    def _pool(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
+    def _pool(self, function: Callable, calls: list[tuple[object, tuple]]) -> Iterator[tuple[object, object]]:
         # spawned, not forked: a forked worker inherits the parent's thread pools half-made (torch's,
         # once a baseline has trained in the parent) and can hang in them
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(
-            self.execution.workers, mp_context=context, initializer=_watch_parent, initargs=(os.getpid(),)
-        )
-        futures = {pool.submit(execute_run, c, r): label for label, c, r in tasks}
+        if self.processes is None:  # started once and kept for every call of this executor
+            self.processes = ProcessPoolExecutor(
+                self.execution.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_watch_parent,
+                initargs=(os.getpid(),),
+            )
+        pool = self.processes
+        futures = {pool.submit(function, *args): key for key, args in calls}
         given = set()
         try:
             for future in as_completed(futures):
                 given.add(future)
                 yield futures[future], future.result()
         except BaseException:
+            self.processes = None
             pool.shutdown(wait=False, cancel_futures=True)
             for child in multiprocessing.active_children():
                 child.terminate()
-            for future, label in futures.items():
+            for future, key in futures.items():
                 if future not in given and future.done() and not future.cancelled() and future.exception() is None:
-                    yield label, future.result()
+                    yield key, future.result()
             raise
-        pool.shutdown()
 
-    def _dask(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
+    def _dask(self, function: Callable, calls: list[tuple[object, tuple]]) -> Iterator[tuple[object, object]]:
         from distributed import as_completed as dask_completed
 
-        futures = {self.client.submit(execute_run, c, r, pure=False): label for label, c, r in tasks}
+        futures = {self.client.submit(function, *args, pure=False): key for key, args in calls}
         given = set()
         try:
             for future in dask_completed(list(futures)):
@@ -176,7 +189,7 @@ class Executor:
                     result = future.result()
                 except Exception as error:
                     if future.status == "error":
-                        raise  # the run itself failed: its own error
+                        raise  # the call itself failed: its own error
                     raise ClusterError(
                         f"dask={self.execution.dask!r}: the cluster stopped answering ({type(error).__name__}); "
                         "the runs that had finished are kept: run the same command again to resume"
@@ -184,9 +197,9 @@ class Executor:
                 yield futures[future], result
         except BaseException:
             self.client.cancel([f for f in futures if not f.done()])
-            for future, label in futures.items():
+            for future, key in futures.items():
                 if future not in given and future.status == "finished":
-                    yield label, future.result()
+                    yield key, future.result()
             raise
 
 

@@ -1,4 +1,10 @@
-"""Block summaries of trial records and their statistics over runs (mean, spread, 95% interval)."""
+"""Block summaries of trial records and their statistics over runs.
+
+Means with Student's t intervals for the block tables, and the protocol of Agarwal et al.
+(NeurIPS 2021, "Deep RL at the edge of the statistical precipice") for comparing arms: the
+interquartile mean with stratified-bootstrap intervals, performance profiles and the
+probability of improvement (SciPy's distributions and bootstrap).
+"""
 
 from __future__ import annotations
 
@@ -6,40 +12,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.stats
 
-# two-sided 95% quantiles of Student's t for 1..30 degrees of freedom
-_T975 = (
-    12.706,
-    4.303,
-    3.182,
-    2.776,
-    2.571,
-    2.447,
-    2.365,
-    2.306,
-    2.262,
-    2.228,
-    2.201,
-    2.179,
-    2.160,
-    2.145,
-    2.131,
-    2.120,
-    2.110,
-    2.101,
-    2.093,
-    2.086,
-    2.080,
-    2.074,
-    2.069,
-    2.064,
-    2.060,
-    2.056,
-    2.052,
-    2.048,
-    2.045,
-    2.042,
-)
 BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_cycle", "us_agent")
 LATE_TRIALS = 1000  # the last trials of a run that its "late" figures summarize
 
@@ -84,16 +58,81 @@ def interval(values: Sequence[float]) -> dict:
     if x.size == 0:
         return {"mean": math.nan, "std": math.nan, "ci95": math.nan, "min": math.nan, "max": math.nan, "n": 0}
     std = float(x.std(ddof=1)) if x.size > 1 else 0.0
-    t = _T975[min(x.size - 1, len(_T975)) - 1] if x.size > 1 else 0.0
-    t = t if x.size - 1 <= len(_T975) else 1.96
     return {
         "mean": float(x.mean()),
         "std": std,
-        "ci95": t * std / math.sqrt(x.size) if x.size > 1 else 0.0,
+        "ci95": float(scipy.stats.t.ppf(0.975, x.size - 1)) * std / math.sqrt(x.size) if x.size > 1 else 0.0,
         "min": float(x.min()),
         "max": float(x.max()),
         "n": int(x.size),
     }
+
+
+BOOTSTRAP_RESAMPLES = 2000  # resamples of every bootstrap interval
+BOOTSTRAP_SEED = 0  # the bootstrap's own generator: a report is the same every time it is made
+
+
+def iqm(values: Sequence[float]) -> float:
+    """The interquartile mean: the mean of the middle half of the values (25% trimmed from each end)."""
+    return float(scipy.stats.trim_mean(np.asarray(values, dtype=np.float64), 0.25))
+
+
+def iqm_interval(groups: Sequence[Sequence[float]]) -> dict:
+    """IQM over every value and its 95% stratified-bootstrap interval (Agarwal et al., NeurIPS 2021).
+
+    Each inner sequence is one stratum (a task, or a seed group): the bootstrap resamples runs
+    within each stratum, so every resample keeps each stratum's number of runs.
+    """
+    strata = [np.asarray(g, dtype=np.float64) for g in groups if len(g)]
+    pooled = np.concatenate(strata)
+    if pooled.size < 2 or np.all(pooled == pooled[0]):
+        value = float(pooled[0]) if pooled.size else math.nan
+        return {"iqm": iqm(pooled) if pooled.size else math.nan, "low": value, "high": value, "n": int(pooled.size)}
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    estimates = np.empty(BOOTSTRAP_RESAMPLES)
+    for i in range(BOOTSTRAP_RESAMPLES):
+        sample = np.concatenate([s[rng.integers(0, s.size, s.size)] for s in strata])
+        estimates[i] = scipy.stats.trim_mean(sample, 0.25)
+    low, high = np.percentile(estimates, [2.5, 97.5])
+    return {"iqm": iqm(pooled), "low": float(low), "high": float(high), "n": int(pooled.size)}
+
+
+def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> dict:
+    """P(X > Y) + P(X = Y) / 2 of a run of arm x against a run of arm y, with a 95% bootstrap interval.
+
+    The Mann-Whitney statistic over all pairs of runs, divided by their number (Agarwal et al.).
+    """
+    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+
+    def statistic(first: np.ndarray, second: np.ndarray, axis: int = -1) -> np.ndarray:
+        greater = (first[..., :, None] > second[..., None, :]).mean(axis=(-2, -1))
+        equal = (first[..., :, None] == second[..., None, :]).mean(axis=(-2, -1))
+        return greater + 0.5 * equal
+
+    point = float(statistic(a, b))
+    if a.size < 2 or b.size < 2:
+        return {"p": point, "low": math.nan, "high": math.nan}
+    result = scipy.stats.bootstrap(
+        (a, b),
+        statistic,
+        n_resamples=BOOTSTRAP_RESAMPLES,
+        method="percentile",
+        vectorized=True,
+        rng=np.random.default_rng(BOOTSTRAP_SEED),
+    )
+    return {"p": point, "low": float(result.confidence_interval.low), "high": float(result.confidence_interval.high)}
+
+
+def performance_profile(values: Sequence[float], thresholds: Sequence[float]) -> dict:
+    """The fraction of runs scoring above each threshold, with 95% bootstrap bands (a performance profile)."""
+    x = np.asarray(values, dtype=np.float64)
+    taus = np.asarray(thresholds, dtype=np.float64)
+    fraction = (x[:, None] > taus[None, :]).mean(axis=0)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    samples = x[rng.integers(0, x.size, (BOOTSTRAP_RESAMPLES, x.size))]
+    boot = (samples[:, :, None] > taus[None, None, :]).mean(axis=1)
+    low, high = np.percentile(boot, [2.5, 97.5], axis=0)
+    return {"thresholds": taus.tolist(), "fraction": fraction.tolist(), "low": low.tolist(), "high": high.tolist()}
 
 
 def across_runs(per_run_blocks: Sequence[Sequence[dict]]) -> list[dict]:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
-from falcon_core import BPQLearner, TDFalcon
+from falcon_core import BPQLearner, TDFalcon, load_agent
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_agent, make_env, to_env_action
 
@@ -36,17 +40,37 @@ def run_trials(
     agent: TDFalcon | BPQLearner | None = None,
 ) -> tuple[list[dict], TDFalcon | BPQLearner]:
     """Train one agent for ``config.trials`` trials and return the per-trial records and the agent."""
+    records, agent, _ = play_stage(config, run, progress, agent)
+    return records, agent
+
+
+def play_stage(
+    config: ExperimentConfig,
+    run: int,
+    progress: Callable[[int], None] | None = None,
+    agent: TDFalcon | BPQLearner | None = None,
+    resume: RunCheckpoint | None = None,
+    stop: int | None = None,
+) -> tuple[list[dict], TDFalcon | BPQLearner, gym.Env]:
+    """Play a run from its start (or from ``resume``) up to trial ``stop`` (default: the end).
+
+    Returns the records, the agent and the environment, from which ``RunCheckpoint.of`` saves where
+    the run stopped: a run played in stages gives the same records and agent as one played at once.
+    """
     env_seed, agent_seed = run_seeds(config.seed, run, config.seed_group)
     env = make_env(config)
-    if agent is None:
+    obs, info = env.reset(seed=env_seed)
+    start = 0
+    if resume is not None:
+        agent, start = resume.restore(env), resume.trial
+    elif agent is None:
         agent = make_agent(config, agent_seed, env)
         if config.rules:
             agent.insert_rules(config.parsed_rules())
     clock = time.perf_counter_ns
     records = []
     sarsa = getattr(getattr(agent, "params", None), "td_rule", "q") == "sarsa"
-    obs, info = env.reset(seed=env_seed)
-    for trial in range(config.trials):
+    for trial in range(start, config.trials if stop is None else min(stop, config.trials)):
         if trial:
             obs, info = env.reset()
         t0 = clock()
@@ -87,4 +111,34 @@ def run_trials(
         agent.exploration.step()
         if progress is not None:
             progress(1)
-    return records, agent
+    return records, agent, env
+
+
+@dataclass(frozen=True)
+class RunCheckpoint:
+    """A run stopped between two trials: the agent as its archive and the environment's random streams."""
+
+    trial: int  # trials played
+    agent_npz: bytes  # the agent's .npz archive (weights, its random state, the exploration schedule)
+    field_random: dict  # the environment's np_random state: the next fields
+    noise_random: dict  # the state of its noise generator
+
+    @classmethod
+    def of(cls, agent: TDFalcon | BPQLearner, env: gym.Env, trial: int) -> RunCheckpoint:
+        """The checkpoint of the agent and environment that ``play_stage`` returned after ``trial`` trials."""
+        env = env.unwrapped
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "agent.npz"
+            agent.save(path)
+            data = path.read_bytes()
+        return cls(trial, data, env.np_random.bit_generator.state, env.noise_random.bit_generator.state)
+
+    def restore(self, env: gym.Env) -> TDFalcon | BPQLearner:
+        """The agent, and ``env`` (reset once with the run's seed) put back where the run stopped."""
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "agent.npz"
+            path.write_bytes(self.agent_npz)
+            agent = load_agent(path)
+        env.unwrapped.np_random.bit_generator.state = self.field_random
+        env.unwrapped.noise_random.bit_generator.state = self.noise_random
+        return agent

@@ -54,7 +54,7 @@ def test_block_arithmetic_on_a_hand_made_table():
     assert [(b["first_trial"], b["last_trial"]) for b in parts] == [(1, 3), (4, 4)]
     assert parts[0]["success"] == pytest.approx(2 / 3)
     stats = interval([0.8, 0.9, 1.0])
-    assert stats["mean"] == pytest.approx(0.9) and stats["ci95"] == pytest.approx(4.303 * 0.1 / 3**0.5)
+    assert stats["mean"] == pytest.approx(0.9) and stats["ci95"] == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4)
 
 
 SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))

@@ -34,6 +34,11 @@ TINY = {  # options added to each command so that it finishes in seconds
     "rules-study": ["--trials", "12", "--runs", "1", "--evaluation-episodes", "3"],
     "demo": ["--trials", "20", "--episodes", "1"],
     "snapshot": ["--px", "64"],
+    "tune": [
+        *("--trials", "20", "--runs", "1", "--size", "6", "--mines", "2", "--evaluation-episodes", "2"),
+        *("--n-trials", "2", "--seed-groups", "1-1"),
+    ],
+    "report": [],
     "explain": [],
 }
 
@@ -49,9 +54,10 @@ def test_every_readme_command_runs(tmp_path, monkeypatch):
         args = [w for w in words if w != "..."]
         if "--baselines" in args:
             pytest.importorskip("stable_baselines3")
-        quiet = [] if args[0] in ("explain", "snapshot") else ["--quiet"]
+        quiet = [] if args[0] in ("explain", "snapshot", "report") else ["--quiet"]
         assert main([*args, *TINY[args[0]], *quiet]) == 0, " ".join(args)
     assert (tmp_path / "runs" / "da" / "summary.json").exists()
     assert (tmp_path / "episodes.mp4").stat().st_size > 0 and (tmp_path / "field.png").exists()
     assert (tmp_path / "explain" / "rules.md").exists() and (tmp_path / "runs" / "rules" / "rules.md").exists()
     assert os.path.exists(tmp_path / "minefield-demo" / "episodes.mp4")
+    assert (tmp_path / "runs" / "tune" / "best.toml").exists() and (tmp_path / "runs" / "paper" / "index.html").exists()

@@ -10,6 +10,8 @@ import multiprocessing
 import os
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -142,6 +144,9 @@ def test_a_lock_held_by_a_live_process_names_the_lock_file_and_how_to_remove_it(
 
 def test_a_lock_naming_a_live_process_that_is_not_python_is_stale(tmp_path):
     sleeper = subprocess.Popen(["sleep", "60"])
+    deadline = time.time() + 10
+    while b"sleep" not in Path(f"/proc/{sleeper.pid}/cmdline").read_bytes() and time.time() < deadline:
+        time.sleep(0.01)  # /proc shows an empty command line while the exec is under way
     try:
         (tmp_path / FolderLock.NAME).write_text(f"{sleeper.pid}\n")
         with FolderLock(tmp_path):  # blocked for ever before: a reused process id

@@ -7,10 +7,11 @@ from pathlib import Path
 
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.report import grouped, label_of, table
+from physics_minefield.lab.report import comparison, grouped, label_of, table
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from physics_minefield.lab.studies.reproduce import folder_name
+from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
 
 #: label -> DA parameters: from the paper's method, one switch at a time, to the default and around it
@@ -74,15 +75,20 @@ def ablation(
         "Direct code access: ablation",
         percent=True,
     )
-    text = ablation_markdown(summaries, variants, base, groups)
+    text = ablation_markdown(summaries, variants, base, groups, comparison(summaries, groups, root))
     atomic_write_text(root / "ablation.md", text)
+    write_index(root)
     if execution.progress:
         print(f"wrote {root / 'ablation.md'}", file=sys.stderr)
     return text
 
 
 def ablation_markdown(
-    summaries: dict[str, dict], variants: dict[str, dict], base: ExperimentConfig, groups: tuple[int, ...] = (0,)
+    summaries: dict[str, dict],
+    variants: dict[str, dict],
+    base: ExperimentConfig,
+    groups: tuple[int, ...] = (0,),
+    compared: list[str] = (),
 ) -> str:
     """The ablation table as Markdown: every variant per seed group, and its held-out groups pooled."""
     late = next(iter(summaries.values()))["late_trials"]
@@ -92,6 +98,8 @@ def ablation_markdown(
         f"{list(groups)}; late = trials {first}-{base.trials}; greedy = {base.evaluation_episodes} fresh fields",
         "",
         *table(summaries, groups),
+        "",
+        *compared,
         "",
         "Parameters of each variant (a preset, then the values that differ from it):",
         "",

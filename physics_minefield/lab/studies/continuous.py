@@ -13,10 +13,11 @@ from pathlib import Path
 from physics_minefield.lab.baselines import require_baselines
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.report import grouped, table
+from physics_minefield.lab.report import comparison, grouped, table
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
 from physics_minefield.lab.studies.reproduce import folder_name
+from physics_minefield.lab.webpage import write_index
 
 #: label -> (agent, controller, agent parameters)
 ARMS = {
@@ -81,12 +82,15 @@ def continuous_study(
         "",
         *table(summaries, groups),
         "",
+        *comparison(summaries, groups, root),
+        "",
         "Each arm (agent, controller, parameters beyond its defaults):",
         "",
         *[f"- {label}: {agent}, {controller}, `{params}`" for label, (agent, controller, params) in arms.items()],
     ]
     text = "\n".join(lines) + "\n"
     atomic_write_text(root / "continuous.md", text)
+    write_index(root)
     if execution.progress:
         print(f"wrote {root / 'continuous.md'}", file=sys.stderr)
     return text

@@ -24,6 +24,7 @@ from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.stats import LATE_TRIALS, interval
 from physics_minefield.lab.storage import atomic_write_csv, read_csv
+from physics_minefield.lab.webpage import write_index
 from physics_minefield.noise import MODELS
 from render.plots import plot_bands
 
@@ -151,6 +152,7 @@ def noise_sweep(
                 if execution.progress:
                     print(f"tested {a} (seed group {g}) at {model}={level:g}", file=sys.stderr)
     atomic_write_csv(root / "sweep.csv", SWEEP_COLUMNS, rows)
+    write_index(root, f"Noise sweep: {model}")
     _plot(rows, agents, levels, model, root, protocol)
     return rows
 

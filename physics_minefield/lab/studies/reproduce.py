@@ -11,9 +11,10 @@ from falcon_core import ParameterError
 from physics_minefield.lab.baselines import DEEP, require_baselines
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.report import grouped, label_of, table
+from physics_minefield.lab.report import comparison, grouped, label_of, table
 from physics_minefield.lab.results import run_many
 from physics_minefield.lab.storage import atomic_write_text
+from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
 
 #: label -> (agent, agent parameters) of the paper comparison
@@ -70,8 +71,9 @@ def reproduce(
         "Figure 4: normalized steps (1 = shortest path)",
     )
     plot_curves(curves, "nodes", root / "figure5_nodes.png", "nodes", "Figure 5: network size")
-    text = summary_markdown(summaries, first, base, groups)
+    text = summary_markdown(summaries, first, base, groups, comparison(summaries, groups, root))
     atomic_write_text(root / "summary.md", text)
+    write_index(root)
     if execution.progress:
         print(f"wrote {root / 'summary.md'} and three figures", file=sys.stderr)
     return text
@@ -84,7 +86,11 @@ def _fmt(stat: dict, scale: float = 1.0, digits: int = 1) -> str:
 
 
 def summary_markdown(
-    summaries: dict[str, dict], first: dict[str, dict], base: ExperimentConfig, groups: tuple[int, ...]
+    summaries: dict[str, dict],
+    first: dict[str, dict],
+    base: ExperimentConfig,
+    groups: tuple[int, ...],
+    compared: list[str] = (),
 ) -> str:
     """The block table (first group), the distribution over runs and groups, and the reaction times."""
     labels = list(first)
@@ -109,6 +115,8 @@ def summary_markdown(
         f"and its greedy success on {base.evaluation_episodes} fresh fields after training:",
         "",
         *table(summaries, groups),
+        "",
+        *compared,
     ]
     da = [label for label in labels if label.startswith("DA")]
     if da and "AE" in first:

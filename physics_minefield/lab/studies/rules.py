@@ -19,6 +19,7 @@ from physics_minefield.lab.results import run_many
 from physics_minefield.lab.stats import summarize, trials_to
 from physics_minefield.lab.storage import atomic_write_text, read_csv
 from physics_minefield.lab.studies.reproduce import folder_name
+from physics_minefield.lab.webpage import write_index
 
 EARLY = 200  # trials whose success shows what the agent knew from the start
 
@@ -75,6 +76,7 @@ def rules_study(
     lines += round_trip_lines(runs, execution.progress)
     text = "\n".join(lines) + "\n"
     atomic_write_text(root / "rules.md", text)
+    write_index(root)
     if execution.progress:
         print(f"wrote {root / 'rules.md'}", file=sys.stderr)
     return text
