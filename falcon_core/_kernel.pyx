@@ -277,7 +277,7 @@ cdef class Kernel:
     cdef double rho[3]
     cdef double learning_rate, discount, initial_q, verify_margin, containment, q_floor, window_low, window_high
     cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window
-    cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, sarsa, terminal_direct
+    cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, sarsa, terminal_direct, lookup_contain
     cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
     cdef bint better_actions  # continuous: a node adopts a better action and keeps its own otherwise
     cdef double explore_spread  # continuous: explore around the winner's action (0: uniformly)
@@ -360,6 +360,7 @@ cdef class Kernel:
         self.window_high = p["q_window"][1] if self.use_window else 0.0
         self.perfect_mismatch = p["perfect_mismatch"]
         self.lookup_vigilance = p["lookup_vigilance"]
+        self.lookup_contain = p["lookup_containment"] and self.use_containment
         self.learn_reward_choice = p["learn_reward_choice"]
         self.bound = ("upper", "both", "none").index(p["bound"])
         self.better_actions = p["action_learning"] == "better"
@@ -554,17 +555,23 @@ cdef class Kernel:
     cdef double lookup(self, Py_ssize_t slot, int a):
         """Q(s, a) of the state in cache slot ``slot``: (S, onehot(a), (1, 1)), reward left out of the choice."""
         cdef int j, node, top = 0
-        cdef double c, w
+        cdef double c, w, fit, best = -INFINITY
         cdef bint unused
         cdef _Search s = self.inner
+        cdef double* over1 = self.cache1.overlaps + slot * self.capacity
         if self.looked_up[a]:
             return self.q_of[a]
         for j in range(self.n + 1):
             w = self.w2[j * self.d2 + a]
             c = self.term1[j] + (w * self.inv2[j]) * self.gamma[1]
+            if self.lookup_contain and j < self.n:  # only boxes that contain the state answer
+                fit = over1[j] / self.norm1[j] if self.norm1[j] > 0.0 else 1.0
+                if fit < self.containment:
+                    c = -INFINITY
             s.choice[j] = c
             s.ok[j] = w >= self.rho[1] or j == self.n
-            if c > s.choice[top]:
+            if c > best:
+                best = c
                 top = j
         if not self.lookup_vigilance:
             node = top

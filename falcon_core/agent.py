@@ -49,9 +49,10 @@ class Agent(Protocol):
         action: object,
         reward: float,
         next_state: object,
-        done: bool,
+        terminated: bool,
         next_mask: object = None,
         next_action: object = None,
+        truncated: bool = False,
     ) -> float: ...
 
     def q_value(self, state: object, action: object) -> float: ...

@@ -119,12 +119,17 @@ class BPQLearner(DiscreteAgent):
         action: int,
         reward: float,
         next_state: object,
-        done: bool,
+        terminated: bool,
         next_mask: object = None,
         next_action: object = None,
+        truncated: bool = False,
     ) -> float:
-        """One online backprop step toward the TD target; returns that target."""
+        """One online backprop step toward the TD target; returns that target.
+
+        A truncated step (a time limit) is learned as terminal, as the paper's baseline does.
+        """
         p = self.params
+        done = bool(terminated) or bool(truncated)
         action = self._checked_action(action)
         reward = float(reward)
         if self._kernel is not None:

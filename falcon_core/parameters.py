@@ -13,8 +13,9 @@ from typing import Any
 from falcon_core.errors import ParameterError, check_choice, check_int, check_range
 
 TERMINALS = ("direct", "bootstrap", "absorbing")
+TIMEOUTS = ("terminal", "bootstrap")
 BOUNDS = ("upper", "both", "none")
-SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking")
+SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking", "lookup_containment")
 
 
 def _triple(name: str, value: object, low: float, high: float | None, low_open: bool = False) -> tuple:
@@ -43,6 +44,8 @@ class FalconParameters:
     td_rule: str = "q"  # "q" (Q-learning: max over next actions) or "sarsa" (the next action taken)
     bound: str = "upper"  # the Q update: "upper" Q + a TD (1 - Q) (the paper's bounded rule), "both" (that for
     #   TD >= 0, Q + a TD Q for TD < 0: a high Q can fall), "none" Q + a TD; each clipped to [0, 1]
+    timeout: str = "terminal"  # a truncated step (a time limit): "terminal" (learned as an end of the episode,
+    #   the paper's failure) or "bootstrap" (a TD step from the next state: a time limit is not a state)
     terminal: str = "direct"  # at a terminal step: "direct" (Q := the reward), "bootstrap" (TD step with
     #   max Q(s') := the reward: 1 at a goal) or "absorbing" (TD step with max Q(s') := 0)
     learn_reward_choice: bool = True  # reward channel in the choice of the node to learn into
@@ -50,6 +53,7 @@ class FalconParameters:
     complement_state: Any = "all"  # raw state entries to complement-code: "all", "none" or indices
     verify_margin: float | None = None  # DA: reject a candidate whose proposed action's looked-up Q is below
     #   its own Q minus this, >= 0; None: no verification (the default: it aliases, see docs/method.md)
+    lookup_containment: bool = False  # Q(s, a) look-ups read only nodes whose state box holds s by ``containment``
     verify_tracking: bool = True  # DA: a verification reset raises the state vigilance (match tracking)
     containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
     #   in [0, 1]; None: every node competes
@@ -86,6 +90,7 @@ class FalconParameters:
             )
         check_choice("td_rule", self.td_rule, ("q", "sarsa"))
         check_choice("terminal", self.terminal, TERMINALS)
+        check_choice("timeout", self.timeout, TIMEOUTS)
         check_choice("bound", self.bound, BOUNDS)
         check_choice("action_learning", self.action_learning, ("widen", "better"))
         if self.explore_spread is not None:
@@ -156,6 +161,10 @@ class FalconParameters:
         if not continuous and changed:
             name = changed[0]
             raise ParameterError(f"{name}={getattr(self, name)!r} has no effect with discrete actions: leave it unset")
+        if self.lookup_containment and (self.containment is None or continuous):
+            raise ParameterError(
+                "lookup_containment=True is not allowed here: it needs containment set and discrete actions"
+            )
         if self.verify_margin is None and not self.verify_tracking:
             raise ParameterError(
                 "verify_tracking=False has no effect without verification: set verify_margin, or leave verify_tracking"

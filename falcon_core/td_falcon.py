@@ -187,16 +187,21 @@ class TDFalcon(DiscreteAgent):
         action: object,
         reward: float,
         next_state: object,
-        done: bool,
+        terminated: bool,
         next_mask: object = None,
         next_action: object = None,
+        truncated: bool = False,
     ) -> float:
         """Learn one transition by the TD rule (eq 10) and return the new Q(state, action).
 
-        At a terminal step (``done``) the ``terminal`` setting decides: Q := the reward
-        ("direct"), or a TD step with max Q(s') := the reward ("bootstrap") or 0 ("absorbing").
-        SARSA needs ``next_action``.
+        ``terminated`` and ``truncated`` are Gymnasium's: the episode reached a terminal state, or
+        was cut by a time limit. At a terminal step the ``terminal`` setting decides: Q := the
+        reward ("direct"), or a TD step with max Q(s') := the reward ("bootstrap") or 0
+        ("absorbing"). A truncated step is terminal too under ``timeout="terminal"`` (the paper's
+        time-out, a failure), and an ordinary TD step from ``next_state`` and ``next_mask`` under
+        ``timeout="bootstrap"``. SARSA needs ``next_action``.
         """
+        done = bool(terminated) or (bool(truncated) and self.params.timeout == "terminal")
         if self._kernel is not None:
             q_new = self._learn_compiled(state, action, reward, next_state, done, next_mask, next_action)
         else:
@@ -400,6 +405,10 @@ class TDFalcon(DiscreteAgent):
         state = art.activation(STATE, x1)
         choice = (art.weights(ACTION)[:, actions] * art.inverse_denominator(ACTION)[:, None]) * p.gamma[ACTION]
         choice += state.term[:, None]
+        if p.lookup_containment and p.containment is not None:  # only boxes that contain the state answer
+            outside = state.fit < p.containment
+            outside[n] = False
+            choice[outside] = -np.inf
         nodes = np.argmax(choice, axis=0)
         if p.lookup_vigilance:
             ok = art.weights(ACTION)[:, actions] >= p.rho[ACTION]

@@ -318,10 +318,13 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         levels = tuple(float(v) for v in args.levels.split(","))
     except ValueError:
         raise ParameterError(f"--levels {args.levels!r} is not allowed: expected numbers like 0,0.5,1") from None
+    agents = AGENTS if args.agents is None else tuple(a.strip() for a in args.agents.split(","))
+    if args.baselines and "ppo" not in agents:
+        agents += ("ppo",)
     rows = noise_sweep(
         args.out,
         build_config(args, SWEEP, study=True),
-        agents=AGENTS if args.agents is None else tuple(a.strip() for a in args.agents.split(",")),
+        agents=agents,
         model=args.noise_model,
         levels=levels,
         protocol=args.protocol,
@@ -345,6 +348,7 @@ def _cmd_tune(args: argparse.Namespace) -> None:
         prune=not args.no_prune,
         storage=args.storage,
         study_name=args.study_name,
+        held_out_runs=args.held_out_runs,
     )
     groups = tuple(g for g in args.seed_groups if g != 0) or (1, 2)
     print(tune(args.out, build_config(args, TUNE), space, settings, groups, _execution(args)))
@@ -498,6 +502,11 @@ def parser() -> argparse.ArgumentParser:
         "--agents",
         help="comma-separated: da, ae, bp, da:PRESET such as da:noisy, or a baseline (default da,ae,bp)",
     )
+    p.add_argument(
+        "--baselines",
+        action="store_true",
+        help="add PPO (Stable-Baselines3 defaults, the 'baselines' extra) on the same fields and episode budget",
+    )
     p.add_argument("--noise-model", default="sonar_gauss", help="the noise model swept (default sonar_gauss)")
     p.add_argument("--levels", default="0,0.25,0.5,1,2", help="its levels (default 0,0.25,0.5,1,2)")
     p.add_argument(
@@ -551,6 +560,9 @@ def parser() -> argparse.ArgumentParser:
         help="an Optuna storage shared by several processes or machines (default: sqlite in --out)",
     )
     p.add_argument("--study-name", default="minefield-tune", help="the study's name in its storage")
+    p.add_argument(
+        "--held-out-runs", type=_positive, help="runs a seed group when the best is measured (default: --runs)"
+    )
 
     p = command("demo", "the main job: train DA on the paper's field, print its curve, write plot and video", _cmd_demo)
     p.add_argument("--out", default="minefield-demo", help="output folder (default minefield-demo)")

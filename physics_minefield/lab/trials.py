@@ -70,6 +70,7 @@ def play_stage(
     clock = time.perf_counter_ns
     records = []
     sarsa = getattr(getattr(agent, "params", None), "td_rule", "q") == "sarsa"
+    bootstrapped = getattr(getattr(agent, "params", None), "timeout", "terminal") == "bootstrap"
     for trial in range(start, config.trials if stop is None else min(stop, config.trials)):
         if trial:
             obs, info = env.reset()
@@ -81,12 +82,13 @@ def play_stage(
             next_obs, reward, terminated, truncated, next_info = env.step(to_env_action(env, action))
             t2 = clock()
             done = terminated or truncated
-            next_mask = None if done else next_info.get("action_mask")
-            if sarsa:  # the next action is chosen first: its Q is the target
-                next_action = None if done else agent.act(next_obs, next_mask)
-                agent.learn(obs, action, reward, next_obs, done, next_mask, next_action)
+            next_mask = None if terminated else next_info.get("action_mask")  # a time-out keeps its true mask
+            if sarsa:  # the next action is chosen first: its Q is the target (at a time-out only if it bootstraps)
+                needed = not done or (truncated and bootstrapped)
+                next_action = agent.act(next_obs, next_mask) if needed else None
+                agent.learn(obs, action, reward, next_obs, terminated, next_mask, next_action, truncated)
             else:
-                agent.learn(obs, action, reward, next_obs, done, next_mask)
+                agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
                 next_action = None if done else agent.act(next_obs, next_mask)
             t3 = clock()
             agent_ns += t3 - t2

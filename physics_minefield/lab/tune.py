@@ -216,6 +216,7 @@ class TuneSettings:
     prune: bool = True  # stop samples whose learning curve falls below the median of earlier ones
     storage: str | None = None  # an Optuna storage URL; None: sqlite in the output folder
     study_name: str = "minefield-tune"  # the study's name in its storage
+    held_out_runs: int | None = None  # runs a seed group of the held-out measurement, >= 1; None: as many as a sample
 
     def __post_init__(self) -> None:
         if isinstance(self.n_trials, bool) or not isinstance(self.n_trials, int) or self.n_trials < 1:
@@ -223,6 +224,9 @@ class TuneSettings:
         if isinstance(self.report_every, bool) or not isinstance(self.report_every, int) or self.report_every < 1:
             raise ParameterError(f"report_every={self.report_every!r} is not allowed: expected an integer >= 1")
         Objective.parse(self.objective)
+        runs = self.held_out_runs
+        if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
+            raise ParameterError(f"held_out_runs={runs!r} is not allowed: expected an integer >= 1, or None")
 
 
 def tune(
@@ -283,7 +287,8 @@ def tune(
     atomic_write_text(folder / "best.toml", _toml(tuned.replace(evaluation_episodes=episodes)))
     held_out = (0, *groups)
     arms = {"tuned": (tuned, folder / "tuned"), "start": (base, folder / "start")}
-    evaluated = {label: (c.replace(evaluation_episodes=episodes), f) for label, (c, f) in arms.items()}
+    runs = settings.held_out_runs or base.runs
+    evaluated = {label: (c.replace(evaluation_episodes=episodes, runs=runs), f) for label, (c, f) in arms.items()}
     summaries = run_many(grouped(evaluated, held_out), execution)
     _plots(optuna, study, folder)
     return _report(folder, study, best, objective, summaries, held_out, settings)

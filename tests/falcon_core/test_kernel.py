@@ -38,7 +38,8 @@ def play(agent: TDFalcon, env, trials: int, seed: int) -> tuple[list, list]:
             env_action = (2.0 * np.asarray(action) - 1.0).astype(np.float32) if continuous else action
             nxt, reward, terminated, truncated, info = env.step(env_action)
             done = terminated or truncated
-            targets.append(agent.learn(obs, action, reward, nxt, done, None if done else info.get("action_mask")))
+            mask = None if terminated else info.get("action_mask")
+            targets.append(agent.learn(obs, action, reward, nxt, terminated, mask, truncated=truncated))
             obs = nxt
             if done:
                 break
@@ -60,6 +61,9 @@ SWITCHES = {
     "slow-learning-ae": dict(preset="reference", selection="enumerate", beta=(0.5, 1.0, 0.5), lookup_vigilance=True),
     "sarsa-free": dict(preset="paper", td_rule="sarsa"),
     "bound-both": dict(preset="robust", bound="both"),
+    "lookup-containment-verification": dict(preset="robust", lookup_containment=True, verify_margin=0.25),
+    "lookup-containment-ae-free": dict(preset="noisy", lookup_containment=True),
+    "timeout-bootstrap": dict(preset="robust", timeout="bootstrap"),
     "continuous-better-spread": dict(preset="continuous", action_dim=1, action_learning="better", explore_spread=0.1),
     "continuous-verification": dict(preset="continuous", action_dim=1, verify_margin=0.1),
     "continuous-blend-containment": dict(preset="continuous", action_dim=1, blend_margin=0.1, containment=0.9),
