@@ -258,7 +258,6 @@ cdef class _Search:
 cdef enum Verify:
     NO_VERIFY = 0
     VERIFY_RESET = 1  # an unconfirmed candidate is reset (raises the state vigilance)
-    VERIFY_EXCLUDE = 2  # an unconfirmed candidate leaves the competition
 
 
 cdef class Kernel:
@@ -275,15 +274,11 @@ cdef class Kernel:
     cdef double beta[3]
     cdef double gamma[3]
     cdef double rho[3]
-    cdef double learning_rate, discount, initial_q, verify_margin, containment, q_floor, window_low, window_high
-    cdef bint direct, verify, verify_tracking, use_containment, use_q_floor, use_window
+    cdef double learning_rate, discount, initial_q, verify_margin, containment, window_low, window_high
+    cdef bint direct, verify, use_containment, use_window
     cdef bint perfect_mismatch, lookup_vigilance, learn_reward_choice, sarsa, terminal_direct, lookup_contain
     cdef int bound  # 0: upper (the paper's rule), 1: both sides, 2: none
-    cdef bint better_actions  # continuous: a node adopts a better action and keeps its own otherwise
-    cdef double explore_spread  # continuous: explore around the winner's action (0: uniformly)
     cdef object explore_lattice  # continuous: random actions on this many values per entry (None: uniform)
-    cdef bint use_blend  # continuous: act on the Q-weighted mean of the actions of the nodes near the winner
-    cdef double blend_margin
     cdef bint terminal_reward
     cdef public bint literal  # AE look-ups as one full pass per action (the paper's timing); same results
     # the network (FusionART's arrays)
@@ -350,11 +345,8 @@ cdef class Kernel:
         self.direct = direct
         self.verify = p["verify_margin"] is not None
         self.verify_margin = p["verify_margin"] if self.verify else 0.0
-        self.verify_tracking = p["verify_tracking"]
         self.use_containment = p["containment"] is not None
         self.containment = p["containment"] if self.use_containment else 0.0
-        self.use_q_floor = p["selection_q_floor"] is not None
-        self.q_floor = p["selection_q_floor"] if self.use_q_floor else 0.0
         self.use_window = p["q_window"] is not None
         self.window_low = p["q_window"][0] if self.use_window else 0.0
         self.window_high = p["q_window"][1] if self.use_window else 0.0
@@ -363,11 +355,7 @@ cdef class Kernel:
         self.lookup_contain = p["lookup_containment"] and self.use_containment
         self.learn_reward_choice = p["learn_reward_choice"]
         self.bound = ("upper", "both", "none").index(p["bound"])
-        self.better_actions = p["action_learning"] == "better"
-        self.explore_spread = 0.0 if p["explore_spread"] is None else p["explore_spread"]
         self.explore_lattice = p["explore_lattice"]
-        self.use_blend = p["blend_margin"] is not None
-        self.blend_margin = p["blend_margin"] if self.use_blend else 0.0
         self.sarsa = p["td_rule"] == "sarsa"
         self.terminal_direct = p["terminal"] == "direct"
         self.terminal_reward = p["terminal"] == "bootstrap"
@@ -504,19 +492,18 @@ cdef class Kernel:
                 top = j
         j = top
         while True:
-            if not (verify == VERIFY_EXCLUDE and j < self.n and not self.confirmed(j, slot)):
-                vigilance = _min(highest + TRACKING_STEP, 1.0)
-                if vigilance < self.rho[0]:
-                    vigilance = self.rho[0]
-                m = self.match_of(self.cache1, slot, j)
-                if s.ok[j] and m >= vigilance:
-                    if not (verify == VERIFY_RESET and j < self.n and not self.confirmed(j, slot)):
-                        return j
-                elif perfect and m == 1.0:
-                    overwrite[0] = True
+            vigilance = _min(highest + TRACKING_STEP, 1.0)
+            if vigilance < self.rho[0]:
+                vigilance = self.rho[0]
+            m = self.match_of(self.cache1, slot, j)
+            if s.ok[j] and m >= vigilance:
+                if not (verify == VERIFY_RESET and j < self.n and not self.confirmed(j, slot)):
                     return j
-                if m > highest:
-                    highest = m
+            elif perfect and m == 1.0:
+                overwrite[0] = True
+                return j
+            if m > highest:
+                highest = m
             if first:
                 first = False
                 for i in range(self.n + 1):
@@ -587,7 +574,7 @@ cdef class Kernel:
         for a in range(self.n_actions):
             self.looked_up[a] = False
 
-    cdef int direct_search(self, const double* x, bint masked, bint verify, bint floor):
+    cdef int direct_search(self, const double* x, bint masked, bint verify):
         """DA: one search with (S, the valid actions, (1, 0)) over all three channels."""
         cdef Py_ssize_t slot = self.state_terms(x)
         cdef double* action_input = self.mask2 if masked else self.ones2
@@ -608,15 +595,12 @@ cdef class Kernel:
                     if fit < self.containment:
                         c = -INFINITY
                         ok = False
-                if floor and self.use_q_floor and self.readout(j) < self.q_floor:
-                    c = -INFINITY
-                    ok = False
             s.choice[j] = c
             s.ok[j] = ok
         if verify and self.verify:
             self.forget_lookups()
             self.searched = x
-            return self.search(s, slot, VERIFY_RESET if self.verify_tracking else VERIFY_EXCLUDE, False, &unused)
+            return self.search(s, slot, VERIFY_RESET, False, &unused)
         return self.search(s, slot, NO_VERIFY, False, &unused)
 
     cdef double max_q(self, const double* y):
@@ -624,7 +608,7 @@ cdef class Kernel:
         cdef int a, j
         cdef double best = -INFINITY
         if self.direct or self.continuous:
-            j = self.direct_search(y, not self.continuous, False, False)
+            j = self.direct_search(y, not self.continuous, False)
             return self.initial_q if j == self.n else self.readout(j)
         self.state_terms(y)
         self.forget_lookups()
@@ -687,12 +671,9 @@ cdef class Kernel:
         j = self.search(s, slot, NO_VERIFY, self.perfect_mismatch, &overwrite)
         self.x3[0] = q_new
         self.x3[1] = 1.0 - q_new
-        action_rule = 0  # eq 4
-        if self.continuous and self.better_actions and j < self.n:
-            action_rule = 1 if q_new > self.readout(j) else 2  # 1: replace, 2: keep
-        self.learn_node(j, overwrite, x, xa, action_rule)
+        self.learn_node(j, overwrite, x, xa)
 
-    cdef void learn_node(self, int j, bint overwrite, const double* x, const double* xa, int action_rule):
+    cdef void learn_node(self, int j, bint overwrite, const double* x, const double* xa):
         cdef int k, i, dim
         cdef double b
         cdef double* row
@@ -716,9 +697,7 @@ cdef class Kernel:
             dim = dims[k]
             row = weights[k] + j * dim
             b = self.beta[k]
-            if k == 1 and action_rule == 2:
-                continue
-            if overwrite or (k == 1 and action_rule == 1):
+            if overwrite:
                 memcpy(row, inputs[k], dim * sizeof(double))
             elif b == 1.0:
                 for i in range(dim):
@@ -794,7 +773,7 @@ cdef class Kernel:
             self.last_node = -1 if self.node_of[a] == self.n else self.node_of[a]
             self.last_q = self.q_of[a]
             return a
-        j = self.direct_search(self.x1, True, True, True)
+        j = self.direct_search(self.x1, True, True)
         if j == self.n:
             self.last_q = self.initial_q
             return self.random_valid(rng)
@@ -824,19 +803,8 @@ cdef class Kernel:
         self.last_explored = False
         if explore and rng.random() < epsilon:
             self.last_explored = True
-            if self.explore_spread > 0.0:
-                j = self.direct_search(self.x1, False, False, True)
-                if j != self.n:
-                    out = np.empty(self.action_dim)
-                    o = _data(out)
-                    row = self.w2 + j * self.d2
-                    noise = rng.standard_normal(self.action_dim)
-                    for i in range(self.action_dim):
-                        o[i] = _box_centre(row, i, self.action_dim) + self.explore_spread * noise[i]
-                        o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
-                    return out
             return lattice_point(rng.random(self.action_dim), self.explore_lattice)
-        j = self.direct_search(self.x1, False, True, True)
+        j = self.direct_search(self.x1, False, True)
         if j == self.n:
             self.last_q = self.initial_q
             return lattice_point(rng.random(self.action_dim), self.explore_lattice)
@@ -847,36 +815,7 @@ cdef class Kernel:
         row = self.w2 + j * self.d2
         for i in range(self.action_dim):
             o[i] = _box_centre(row, i, self.action_dim)
-        if self.use_blend:
-            self.blend(j, o)
         return out
-
-    cdef void blend(self, int j, double* o):
-        """Replace the winner j's action in o by the Q-weighted mean of the actions of the nodes near it:
-        resonating with the state, allowed to compete (``outer.ok``), and within the margin of its Q."""
-        cdef Py_ssize_t slot = self.state_terms(self.x1)
-        cdef double q_j = self.readout(j), q, weight = 0.0
-        cdef double* row
-        cdef int k, i
-        cdef bint near
-        for i in range(self.action_dim):
-            self.proposed[i] = 0.0  # the verification buffer, free after the search, sums the actions here
-        for k in range(self.n):
-            q = self.readout(k)
-            near = k == j or (
-                self.outer.ok[k] and self.match_of(self.cache1, slot, k) >= self.rho[0] and q >= q_j - self.blend_margin
-            )
-            if not near:
-                continue
-            row = self.w2 + k * self.d2
-            for i in range(self.action_dim):
-                self.proposed[i] = self.proposed[i] + q * _box_centre(row, i, self.action_dim)
-            weight = weight + q
-        if weight <= 0.0:
-            return
-        for i in range(self.action_dim):
-            o[i] = self.proposed[i] / weight
-            o[i] = 0.0 if o[i] < 0.0 else (1.0 if o[i] > 1.0 else o[i])
 
     def learn(self, object state, object action, double reward, object next_state, bint done,
               object next_mask, object next_action):

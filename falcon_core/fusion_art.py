@@ -242,13 +242,10 @@ class FusionART:
         )
 
     # ----------------------------------------------------------------- learning
-    def learn_node(
-        self, coded: Sequence[np.ndarray], j: int, overwrite: bool = False, rules: dict[int, str] | None = None
-    ) -> int:
+    def learn_node(self, coded: Sequence[np.ndarray], j: int, overwrite: bool = False) -> int:
         """Learn the coded input into node ``j`` (eq 4); committing the uncommitted node grows the net.
 
-        ``rules`` may set, for some channels of a committed node, "keep" (unchanged) or
-        "replace" (the weights become the input) in place of eq 4.
+        With ``overwrite`` a committed node's weights become the input (the perfect-mismatch rule).
         """
         for cache in self._cache:
             if cache.version != self.version:
@@ -267,10 +264,7 @@ class FusionART:
             return j
         for k, channel in enumerate(self.channels):
             row = self._w[k][j]
-            rule = (rules or {}).get(k)
-            if rule == "keep":
-                continue
-            if overwrite or rule == "replace":
+            if overwrite:
                 row[:] = coded[k]
             elif channel.beta == 1.0:
                 np.minimum(row, coded[k], out=row)

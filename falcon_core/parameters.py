@@ -15,7 +15,15 @@ from falcon_core.errors import ParameterError, check_choice, check_int, check_ra
 TERMINALS = ("direct", "bootstrap", "absorbing")
 TIMEOUTS = ("terminal", "bootstrap")
 BOUNDS = ("upper", "both", "none")
-SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "verify_tracking", "lookup_containment")
+SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "lookup_containment")
+#: switches measured and removed (docs/method.md keeps their figures): the only value an old file may hold
+RETIRED = {
+    "verify_tracking": True,
+    "selection_q_floor": None,
+    "action_learning": "widen",
+    "explore_spread": None,
+    "blend_margin": None,
+}
 
 
 def _triple(name: str, value: object, low: float, high: float | None, low_open: bool = False) -> tuple:
@@ -54,20 +62,12 @@ class FalconParameters:
     verify_margin: float | None = None  # DA: reject a candidate whose proposed action's looked-up Q is below
     #   its own Q minus this, >= 0; None: no verification (the default: it aliases, see docs/method.md)
     lookup_containment: bool = False  # Q(s, a) look-ups read only nodes whose state box holds s by ``containment``
-    verify_tracking: bool = True  # DA: a verification reset raises the state vigilance (match tracking)
     containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
     #   in [0, 1]; None: every node competes
     q_window: tuple | None = (-0.10, 0.20)  # (low, high): a node learns a target only within this of its Q
-    selection_q_floor: float | None = None  # DA: nodes whose Q is below this do not compete; None: off
     perfect_mismatch: bool = False  # learning stops at a reset node with a perfect state match, overwriting it
-    action_learning: str = "widen"  # continuous actions: "widen" (the action box takes in the new action, eq 4)
-    #   or "better" (a node adopts the new action when the target beats its Q, and keeps its own otherwise)
-    explore_spread: float | None = None  # continuous actions: explore around the winner's action with this
-    #   standard deviation (in [0, 1] units), in (0, 1]; None: explore uniformly
     explore_lattice: int | None = None  # continuous actions: random actions take one of this many evenly spaced
     #   values (0 to 1) in every entry, >= 2; None: uniform in [0, 1]
-    blend_margin: float | None = None  # continuous actions: act on the Q-weighted mean of the actions of the
-    #   nodes that resonate with the state and whose Q is within this of the winner's, in (0, 1]; None: the winner's
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
@@ -92,18 +92,13 @@ class FalconParameters:
         check_choice("terminal", self.terminal, TERMINALS)
         check_choice("timeout", self.timeout, TIMEOUTS)
         check_choice("bound", self.bound, BOUNDS)
-        check_choice("action_learning", self.action_learning, ("widen", "better"))
-        if self.explore_spread is not None:
-            set_(self, "explore_spread", check_range("explore_spread", self.explore_spread, 0.0, 1.0, low_open=True))
         if self.explore_lattice is not None:
             set_(self, "explore_lattice", check_int("explore_lattice", self.explore_lattice, 2, 1_000_000))
-        if self.blend_margin is not None:
-            set_(self, "blend_margin", check_range("blend_margin", self.blend_margin, 0.0, 1.0, low_open=True))
         for name in SWITCHES:
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise ParameterError(f"{name}={value!r} is not allowed: expected True or False")
-        for name in ("verify_margin", "containment", "selection_q_floor"):
+        for name in ("verify_margin", "containment"):
             if getattr(self, name) is not None:
                 set_(self, name, check_range(name, getattr(self, name), 0.0, 1.0))
         if self.q_window is not None:
@@ -143,7 +138,7 @@ class FalconParameters:
 
     def check_mode(self, selection: str, continuous: bool) -> None:
         """Refuse a switch that would have no effect in this mode (action enumeration, continuous actions)."""
-        direct_only = {"verify_margin": None, "containment": None, "selection_q_floor": None}
+        direct_only = {"verify_margin": None, "containment": None}
         if selection == "enumerate":
             for name, off in direct_only.items():
                 if getattr(self, name) != off:
@@ -151,29 +146,28 @@ class FalconParameters:
                         f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
                         f"direct-access search): set {name}=None, or use selection='direct'"
                     )
-        continuous_only = {
-            "action_learning": "widen",
-            "explore_spread": None,
-            "explore_lattice": None,
-            "blend_margin": None,
-        }
-        changed = [name for name, off in continuous_only.items() if getattr(self, name) != off]
-        if not continuous and changed:
-            name = changed[0]
-            raise ParameterError(f"{name}={getattr(self, name)!r} has no effect with discrete actions: leave it unset")
+        if not continuous and self.explore_lattice is not None:
+            raise ParameterError(
+                f"explore_lattice={self.explore_lattice!r} has no effect with discrete actions: leave it unset"
+            )
         if self.lookup_containment and (self.containment is None or continuous):
             raise ParameterError(
                 "lookup_containment=True is not allowed here: it needs containment set and discrete actions"
             )
-        if self.verify_margin is None and not self.verify_tracking:
-            raise ParameterError(
-                "verify_tracking=False has no effect without verification: set verify_margin, or leave verify_tracking"
-            )
 
 
 def upgrade_parameters(saved: dict) -> dict:
-    """Parameters saved by version 0.1 in today's names (its two terminal settings became one)."""
+    """Parameters saved by earlier versions in today's names: version 0.1's two terminal settings became one,
+    and a switch retired since is dropped when it holds the only value it may now have (refused otherwise)."""
     params = dict(saved)
+    for name, only in RETIRED.items():
+        if name in params:
+            value = params.pop(name)
+            if value != only:
+                raise ParameterError(
+                    f"{name}={value!r}: this agent was saved with a switch that version 0.3 removed (measured and "
+                    "retired): install version 0.2 to load it"
+                )
     if "bounded" in params:
         params["bound"] = "upper" if params.pop("bounded") else "none"
     rule, value = params.pop("terminal_rule", None), params.pop("terminal_value", None)

@@ -160,12 +160,6 @@ class TDFalcon(DiscreteAgent):
         if self.continuous:
             if explore and self.rng.random() < self.exploration.value:
                 self.last_decision = Decision(None, None, True)
-                spread = self.params.explore_spread
-                if spread is not None:
-                    j = self._direct_search(x1, None, verify=False, floor=True)
-                    if j != self.art.uncommitted:
-                        centre = self._box_centre(self.art.weights(ACTION)[j])
-                        return np.clip(centre + spread * self.rng.standard_normal(self.action_dim), 0.0, 1.0)
                 return self._random_action()
             return self._act_continuous(x1)
         valid = self._mask(mask, "mask")
@@ -307,7 +301,7 @@ class TDFalcon(DiscreteAgent):
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
-        j = self._direct_search(x1, valid, verify=self.params.verify_margin is not None, floor=True)
+        j = self._direct_search(x1, valid, verify=self.params.verify_margin is not None)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self._random_valid(valid)
@@ -318,54 +312,32 @@ class TDFalcon(DiscreteAgent):
         return int(self._argmax_random(row))
 
     def _act_continuous(self, x1: np.ndarray) -> np.ndarray:
-        j = self._direct_search(x1, None, verify=self.params.verify_margin is not None, floor=True)
+        j = self._direct_search(x1, None, verify=self.params.verify_margin is not None)
         if j == self.art.uncommitted:
             self.last_decision = Decision(None, self.params.initial_q, False)
             return self._random_action()
         self.last_decision = Decision(j, self._readout()[j], False)
-        if self.params.blend_margin is not None:
-            return self._blended_action(x1, j)
         return self._box_centre(self.art.weights(ACTION)[j])
 
     def _random_action(self) -> np.ndarray:
         """A random continuous action: uniform, or on the ``explore_lattice`` points of every entry."""
         return lattice_point(self.rng.random(self.action_dim), self.params.explore_lattice)
 
-    def _blended_action(self, x1: np.ndarray, j: int) -> np.ndarray:
-        """The Q-weighted mean of the actions of the nodes near the winner ``j``: resonating with the state,
-        allowed to compete (containment, Q floor), and within ``blend_margin`` of its Q."""
-        art, p = self.art, self.params
-        n = art.uncommitted
-        state = art.activation(STATE, x1)
-        q = self._readout()[:n]
-        near = self._competing(state, floor=True)[:n] & (state.match[:n] >= p.rho[STATE]) & (q >= q[j] - p.blend_margin)
-        near[j] = True
-        rows = art.weights(ACTION)
-        total, weight = np.zeros(self.action_dim), 0.0
-        for i in np.flatnonzero(near):  # in node order, as the kernel adds them
-            total += q[i] * self._box_centre(rows[i])
-            weight += q[i]
-        if weight <= 0.0:
-            return self._box_centre(rows[j])
-        return np.clip(total / weight, 0.0, 1.0)
-
-    def _competing(self, state: Activation, floor: bool) -> np.ndarray:
-        """Which nodes (and the uncommitted one, always) may compete for the state: containment, and with
-        ``floor`` the Q floor (a node left out of the competition is not reset)."""
+    def _competing(self, state: Activation) -> np.ndarray:
+        """Which nodes (and the uncommitted one, always) may compete for the state: containment (a node
+        left out of the competition is not reset)."""
         p = self.params
         ok = np.ones(self.art.uncommitted + 1, dtype=bool)
         if p.containment is not None:
             ok &= state.fit >= p.containment
-        if floor and p.selection_q_floor is not None:
-            ok &= self._readout() >= p.selection_q_floor
         ok[-1] = True
         return ok
 
-    def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool, floor: bool = False) -> int:
+    def _direct_search(self, x1: np.ndarray, valid: np.ndarray | None, verify: bool) -> int:
         """DA: one search with x = (S, valid actions, (1, 0)); state vigilance with match tracking.
 
-        ``verify`` checks each candidate's proposed action by a Q look-up; ``floor`` applies
-        ``selection_q_floor`` (both for choosing an action, not for max Q(s')).
+        ``verify`` checks each candidate's proposed action by a Q look-up (for choosing an action,
+        not for max Q(s')); a candidate it rejects is reset, raising the state vigilance.
         """
         art, p = self.art, self.params
         n = art.uncommitted
@@ -373,7 +345,7 @@ class TDFalcon(DiscreteAgent):
         action_input = self._ones_action if valid is None else self._mask_inputs[valid.tobytes()]
         choice = state.term + art.term(ACTION, action_input)
         choice += art.term(REWARD, _GREEDY_REWARD)
-        ok = self._competing(state, floor)
+        ok = self._competing(state)
         choice[~ok] = -np.inf
         if verify and n > 0:
             if self.continuous:  # the Q of the steering each node proposes (its box centre), looked up
@@ -382,11 +354,7 @@ class TDFalcon(DiscreteAgent):
             else:
                 q_of_action = self._q_all(x1, valid)
                 q_of_proposed = q_of_action[np.argmax(art.weights(ACTION)[:n] * valid, axis=1)]
-            confirmed = q_of_proposed >= self._readout()[:n] - p.verify_margin
-            if p.verify_tracking:
-                ok[:n] &= confirmed
-            else:
-                choice[:n][~confirmed] = -np.inf
+            ok[:n] &= q_of_proposed >= self._readout()[:n] - p.verify_margin
         ok[n] = True
         return first_resonant(choice, state.match, ok, p.rho[STATE])[0]
 
@@ -477,10 +445,7 @@ class TDFalcon(DiscreteAgent):
             ok &= (gap >= p.q_window[0]) & (gap <= p.q_window[1])
         ok[n] = True
         j, overwrite = first_resonant(choice, state.match, ok, p.rho[STATE], p.perfect_mismatch)
-        rules = None
-        if self.continuous and p.action_learning == "better" and j < n:
-            rules = {ACTION: "replace" if q_new > self._readout()[j] else "keep"}
-        return art.learn_node((x1, x2, x3), j, overwrite, rules)
+        return art.learn_node((x1, x2, x3), j, overwrite)
 
     # ----------------------------------------------------------------- the compiled backend
     def _sync_kernel(self) -> None:

@@ -145,11 +145,11 @@ def test_every_preset_runs_on_a_three_value_state(preset):
     [
         ({"selection": "enumerate", "verify_margin": 0.25}, "verify_margin"),
         ({"selection": "enumerate", "containment": 0.9}, "containment"),
-        ({"selection": "enumerate", "selection_q_floor": 0.2}, "selection_q_floor"),
-        ({"preset": "paper", "verify_tracking": False}, "verify_tracking"),
+        ({"preset": "paper", "verify_tracking": False}, "unknown parameter 'verify_tracking'"),
         ({"selection": "direct", "enumeration": "literal"}, "enumeration"),
+        ({"lookup_containment": True, "containment": None}, "lookup_containment"),
     ],
-    ids=["verify-under-ae", "containment-under-ae", "floor-under-ae", "tracking-without-verify", "literal-under-da"],
+    ids=["verify-under-ae", "containment-under-ae", "retired-switch", "literal-under-da", "lookup-without-containment"],
 )
 def test_a_switch_without_effect_in_its_mode_is_refused(kwargs, name):
     with pytest.raises(ParameterError, match=name):

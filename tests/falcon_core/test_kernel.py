@@ -54,7 +54,6 @@ LOCKSTEP = {
     "continuous": dict(preset="continuous", action_dim=1),
 }
 SWITCHES = {
-    "verify-exclude-floor": dict(preset="robust", verify_margin=0.25, verify_tracking=False, selection_q_floor=0.2),
     "verify-reset": dict(preset="robust", verify_margin=0.25),
     "unbounded-no-lookup-vigilance": dict(preset="robust", bound="none", lookup_vigilance=False),
     "perfect-mismatch-absorbing": dict(preset="paper", perfect_mismatch=True, bound="none", terminal="absorbing"),
@@ -64,9 +63,8 @@ SWITCHES = {
     "lookup-containment-verification": dict(preset="robust", lookup_containment=True, verify_margin=0.25),
     "lookup-containment-ae-free": dict(preset="noisy", lookup_containment=True),
     "timeout-bootstrap": dict(preset="robust", timeout="bootstrap"),
-    "continuous-better-spread": dict(preset="continuous", action_dim=1, action_learning="better", explore_spread=0.1),
     "continuous-verification": dict(preset="continuous", action_dim=1, verify_margin=0.1),
-    "continuous-blend-containment": dict(preset="continuous", action_dim=1, blend_margin=0.1, containment=0.9),
+    "continuous-containment": dict(preset="continuous", action_dim=1, containment=0.9),
     "continuous-lattice-verification": dict(preset="continuous", action_dim=1, explore_lattice=5, verify_margin=0.1),
 }
 

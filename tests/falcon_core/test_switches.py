@@ -48,17 +48,6 @@ def test_verification_resets_a_winner_whose_lookup_is_below_its_readout_minus_d(
         assert agent.last_decision.node == node  # 0.2 < 0.9 - 0.25 resets node 0; 0.2 >= 0.9 - 0.8 keeps it
 
 
-def test_q_floor_leaves_known_bad_nodes_out_of_selection():
-    nodes = [([0.6, 0.4, 0.4, 0.6], 0, 0.1)]
-    agent = TDFalcon(2, n_actions=3, preset="paper", complement_state="all", selection_q_floor=0.3)
-    network(agent, nodes)
-    agent.act(STATE, explore=False)
-    assert agent.last_decision.node is None  # only a known-bad node matches: the uncommitted node, a random move
-    agent_without = TDFalcon(2, n_actions=3, preset="paper", complement_state="all")
-    network(agent_without, nodes)
-    assert agent_without.act(STATE, explore=False) == 0
-
-
 def test_complement_coded_entries_double_the_field():
     assert TDFalcon(13, n_actions=5, complement_state="none").art.channels[0].field_dim == 13
     assert TDFalcon(13, n_actions=5, complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
@@ -95,18 +84,13 @@ def test_reference_learning_choice_leaves_the_reward_out():
     np.testing.assert_allclose(agent.art.weights(2)[0, 1], 0.28)
 
 
-def test_verification_with_and_without_match_tracking():
-    """A rejected node with state match 0.95 raises the vigilance past node 2 (match 0.8) only when tracking."""
+def test_a_verification_reset_raises_the_state_vigilance():
+    """A rejected node with state match 0.95 raises the vigilance past node 2 (match 0.8): node 1 wins."""
     nodes = [([0.6, 0.4, 0.4, 0.5], 0, 0.9), ([0.6, 0.4, 0.4, 0.6], 0, 0.2), ([0.5, 0.3, 0.3, 0.5], 1, 0.6)]
-    picked = {}
-    for tracking in (True, False):
-        agent = TDFalcon(
-            2, n_actions=3, preset="paper", complement_state="all", verify_margin=0.25, verify_tracking=tracking
-        )
-        network(agent, nodes)
-        agent.act(STATE, explore=False)
-        picked[tracking] = agent.last_decision.node
-    assert picked == {True: 1, False: 2}
+    agent = TDFalcon(2, n_actions=3, preset="paper", complement_state="all", verify_margin=0.25)
+    network(agent, nodes)
+    agent.act(STATE, explore=False)
+    assert agent.last_decision.node == 1
 
 
 def test_lookups_with_and_without_vigilance():
@@ -132,34 +116,6 @@ def one_steering_node(backend: str, **params: object) -> TDFalcon:
     w3 = np.array([[0.6, 0.4], [1.0, 1.0]])
     agent.art.set_weights([w1, w2, w3])
     return agent
-
-
-@pytest.mark.parametrize("backend", ["compiled", "numpy"])
-@pytest.mark.parametrize(("reward", "adopted"), [(1.0, True), (0.0, False)], ids=["better", "worse"])
-def test_better_action_learning_adopts_a_better_action_and_keeps_its_own_otherwise(backend, reward, adopted):
-    s = np.array([0.5])
-    for rule, widens in (("widen", True), ("better", False)):
-        agent = one_steering_node(backend, action_learning=rule, terminal="direct")
-        agent.learn(s, np.array([0.40]), reward, s, True)  # learned into the node (action match 0.9 >= 0.5)
-        assert agent.n_nodes == 1
-        w2 = agent.art.weights(1)[0]
-        if rule == "widen":
-            np.testing.assert_allclose(w2, [0.30, 0.60])  # the box now spans 0.30 to 0.40
-        elif adopted:
-            np.testing.assert_allclose(w2, [0.40, 0.60])  # the node steers 0.40 now
-        else:
-            np.testing.assert_allclose(w2, [0.30, 0.70])  # unchanged
-        del widens
-
-
-@pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_exploration_around_the_winner_stays_near_its_action(backend):
-    s = np.array([0.5])
-    near = one_steering_node(backend, explore_spread=0.05, epsilon_start=1.0, epsilon_floor=1.0)
-    draws = np.array([near.act(s)[0] for _ in range(300)])
-    assert abs(draws.mean() - 0.30) < 0.02 and 0.03 < draws.std() < 0.07
-    uniform = one_steering_node(backend, epsilon_start=1.0, epsilon_floor=1.0)
-    assert np.array([uniform.act(s)[0] for _ in range(300)]).std() > 0.2
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
@@ -197,31 +153,6 @@ def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low
         agent.act(np.array([0.5]), explore=False)
         winners[margin] = agent.last_decision.node
     assert winners[None] == 0 and winners[0.25] != 0 and winners[1.0] == 0
-
-
-@pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_the_blended_readout_weights_the_steering_of_the_nodes_near_the_winner_by_their_q(backend):
-    """Nodes 0-2 hold the state and steer 0.2 / 0.4 / 0.9 with Q 0.8 / 0.75 / 0.3; node 3 (Q 0.8) does not
-    resonate with the state. The margin decides which of the resonating nodes take part."""
-    w1 = np.array([[0.4, 0.4], [0.4, 0.4], [0.4, 0.4], [0.95, 0.0], [1.0, 1.0]])  # node 3: states 0.95-1 only
-    w2 = np.array([[0.2, 0.8], [0.4, 0.6], [0.9, 0.1], [0.6, 0.4], [1.0, 1.0]])
-    w3 = np.array([[0.8, 0.2], [0.75, 0.25], [0.3, 0.7], [0.8, 0.2], [1.0, 1.0]])
-    steering = {}
-    for margin in (None, 0.1, 0.6):
-        agent = TDFalcon(
-            1, action_dim=1, seed=0, preset="continuous", rho=(0.6, 0.5, 0.0), blend_margin=margin, backend=backend
-        )
-        agent.art.set_weights([w1, w2, w3])
-        steering[margin] = float(agent.act(np.array([0.5]), explore=False)[0])
-        assert agent.last_decision.node == 0
-    assert steering[None] == pytest.approx(0.2)  # the winner's own steering
-    assert steering[0.1] == pytest.approx((0.8 * 0.2 + 0.75 * 0.4) / 1.55)  # nodes 0 and 1
-    assert steering[0.6] == pytest.approx((0.8 * 0.2 + 0.75 * 0.4 + 0.3 * 0.9) / 1.85)  # node 2 too, never node 3
-
-
-def test_the_blended_readout_is_refused_for_discrete_actions():
-    with pytest.raises(ParameterError, match="blend_margin=0.1"):
-        TDFalcon(2, n_actions=3, blend_margin=0.1)
 
 
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])

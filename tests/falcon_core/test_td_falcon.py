@@ -270,7 +270,7 @@ def test_paper_preset_is_exactly_spec_section_2():
     assert (p.learning_rate, p.discount, p.initial_q) == (0.5, 0.9, 0.5)
     assert (p.epsilon_start, p.epsilon_decay, p.epsilon_floor) == (0.5, 0.0005, 0.005)
     assert p.complement_state == "all"  # the caller names the entries: on the minefield, the five sonar readings
-    assert p.verify_margin is None and p.containment is None and p.q_window is None and p.selection_q_floor is None
+    assert p.verify_margin is None and p.containment is None and p.q_window is None
     assert not p.perfect_mismatch
     assert p.td_rule == "q" and p.bound == "upper" and p.terminal == "bootstrap"
     assert p.learn_reward_choice and p.lookup_vigilance

@@ -115,7 +115,7 @@ def test_results_from_before_a_new_default_field_still_resume(tmp_path):
     saved = json.loads((tmp_path / "config.json").read_text())
     del saved["config"]["env"]["bearing"]  # as written before the field existed
     del saved["config"]["env"]["sonar_filter"]
-    del saved["config"]["resolved_params"]["blend_margin"]  # and before the parameter existed
+    del saved["config"]["resolved_params"]["timeout"]  # and before the parameter existed
     (tmp_path / "config.json").write_text(json.dumps(saved))
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved["config"]["env"]["size"] = 9

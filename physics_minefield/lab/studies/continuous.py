@@ -28,13 +28,6 @@ ARMS = {
         "steering",
         {"rho": [0.3, 0.95, 0.75], "terminal": "bootstrap"},
     ),
-    "DA steering + exploration around the winner (spread 0.1)": ("da", "steering", {"explore_spread": 0.1}),
-    "DA steering + better-action learning, action vigilance 0.8": (
-        "da",
-        "steering",
-        {"action_learning": "better", "rho": [0.3, 0.8, 0.75]},
-    ),
-    "DA steering + Q-blended read-out (margin 0.02)": ("da", "steering", {"blend_margin": 0.02}),
     "DA steering + exploration on a lattice of 5 steering values": ("da", "steering", {"explore_lattice": 5}),
     "DA steering + lattice of 5 + two-sided bound": ("da", "steering", {"explore_lattice": 5, "bound": "both"}),
     "DA five moves (default)": ("da", "moves", {}),
