@@ -21,8 +21,10 @@ import numpy as np
 from falcon_core import Decision, EpsilonSchedule, ParameterError
 from physics_minefield.continuous import BEARINGS
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_env, to_env_action
+from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.names import SONAR
+from physics_minefield.lab.rollout import Episode
+from physics_minefield.lab.trials import play_stage, trial_record
 
 DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO"}
 INSTALL = (
@@ -75,24 +77,12 @@ def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int)
                 if not done:
                     continue
                 now = time.perf_counter_ns()
-                steps = max(int(info["steps"]), 1)
                 cycle_ns = now - self._start
                 env_ns = timed.env_ns - self._env_ns
                 self._start, self._env_ns = now, timed.env_ns
                 epsilon = float(getattr(self.model, "exploration_rate", 0.0))
-                self.records.append(
-                    {
-                        "run": run,
-                        "trial": len(self.records) + 1,
-                        "outcome": info["outcome"],
-                        "steps": int(info["steps"]),
-                        "shortest_distance": info["shortest_distance"],
-                        "nodes": parameters,
-                        "epsilon": round(epsilon, 6),
-                        "us_cycle": round(cycle_ns / 1000 / steps, 3),
-                        "us_agent": round((cycle_ns - env_ns) / 1000 / steps, 3),
-                    }
-                )
+                episode = Episode(info, cycle_ns - env_ns, cycle_ns, int(info["steps"]), 0)
+                self.records.append(trial_record(run, len(self.records) + 1, episode, parameters, epsilon))
             return len(self.records) < episodes
 
     return EpisodeRecorder()
@@ -222,39 +212,11 @@ class ScriptedAgent:
 
 
 def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], ScriptedAgent]:
-    """The scripted rule on the run's fields (the same fields the learning agents train on)."""
+    """The scripted rule on the run's fields (the same fields the learning agents train on: ``play_stage``
+    draws them from the run's seeds, which give ``env_seed``)."""
     env = make_env(config)
     agent = ScriptedAgent(int(env.observation_space.shape[0]), config.env.steering, config.env.bearing or "octant")
-    records = []
-    clock = time.perf_counter_ns
-    obs, info = env.reset(seed=env_seed)
-    for trial in range(config.trials):
-        if trial:
-            obs, info = env.reset()
-        agent_ns = cycle_ns = 0
-        while True:
-            t0 = clock()
-            action = agent.act(obs, info["action_mask"])
-            t1 = clock()
-            obs, _, terminated, truncated, info = env.step(to_env_action(env, action))
-            agent_ns += t1 - t0
-            cycle_ns += clock() - t0
-            if terminated or truncated:
-                break
-        steps = max(int(info["steps"]), 1)
-        records.append(
-            {
-                "run": run,
-                "trial": trial + 1,
-                "outcome": info["outcome"],
-                "steps": int(info["steps"]),
-                "shortest_distance": info["shortest_distance"],
-                "nodes": 0,
-                "epsilon": 0.0,
-                "us_cycle": round(cycle_ns / 1000 / steps, 3),
-                "us_agent": round(agent_ns / 1000 / steps, 3),
-            }
-        )
+    records, agent, _ = play_stage(config, run, agent=agent)
     return records, agent
 
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from falcon_core import Agent
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_env, to_env_action
+from physics_minefield.lab.factories import make_env
+from physics_minefield.lab.rollout import play
 from physics_minefield.lab.stats import normalized_steps
 from physics_minefield.lab.trials import EVALUATION_SALT, run_entropy
 
@@ -31,24 +30,16 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
     saved = agent.rng.bit_generator.state
     wins = agent.wins.copy() if hasattr(agent, "wins") else None
     records, explored, decision_ns, decisions = [], 0, 0, 0
-    clock = time.perf_counter_ns
     obs, info = env.reset(seed=seed)
     try:
-        for episode in range(episodes):
-            if episode:
+        for index in range(episodes):
+            if index:
                 obs, info = env.reset()
-            while True:
-                t0 = clock()
-                action = agent.act(obs, info.get("action_mask"), explore=False)
-                decision_ns += clock() - t0
-                decisions += 1
-                explored += bool(agent.last_decision.explored)
-                obs, _, terminated, truncated, info = env.step(to_env_action(env, action))
-                if terminated or truncated:
-                    break
-            records.append(
-                {"outcome": info["outcome"], "steps": info["steps"], "shortest_distance": info["shortest_distance"]}
-            )
+            episode = play(agent, env, obs, info, learn=False, explore=False)
+            decision_ns += episode.agent_ns
+            decisions += episode.decisions
+            explored += episode.explored
+            records.append({k: episode.info[k] for k in ("outcome", "steps", "shortest_distance")})
     finally:
         agent.rng.bit_generator.state = saved
         if wins is not None:

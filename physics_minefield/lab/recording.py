@@ -11,10 +11,11 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from falcon_core import ParameterError, load_agent
+from falcon_core import Decision, ParameterError, load_agent
 from falcon_core.agent import Agent
 from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
 from physics_minefield.lab.factories import check_agent_fits, make_env, to_agent_action, to_env_action
+from physics_minefield.lab.rollout import play
 from physics_minefield.lab.trials import run_trials
 from render.draw import MAX_FRAME, MIN_FRAME, draw_scene, end_card
 from render.scene import Scene, interpolate
@@ -86,20 +87,20 @@ def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int, label
     obs, info = env.reset(seed=seed)
     prefix = f"{label}  " if label else ""
     scenes = [env.unwrapped.scene(hud=f"{prefix}episode {trial}  step 0")]
-    while True:
-        action = agent.act(obs, info.get("action_mask"), explore=False)
-        obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
-        decision = agent.last_decision
+
+    def draw(action: object, decision: Decision, info: dict) -> None:
         if hasattr(env.action_space, "n"):
             shown = ACTION_NAMES[int(action)] if env.action_space.n == 5 else str(int(action))
         else:
             shown = " ".join(f"{v:+.2f}" for v in np.atleast_1d(to_env_action(env, to_agent_action(env, action))))
         node = "random" if decision.node is None else f"node {decision.node}"
         q = "" if decision.q is None else f" Q {decision.q:.2f}"
-        hud = f"{prefix}episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}"
-        scenes.append(env.unwrapped.scene(hud=hud))
-        if terminated or truncated:
-            return scenes, info
+        scenes.append(
+            env.unwrapped.scene(hud=f"{prefix}episode {trial}  step {info['steps']}  {shown}  greedy  {node}{q}")
+        )
+
+    episode = play(agent, env, obs, info, learn=False, explore=False, after_step=draw)
+    return scenes, episode.info
 
 
 def episode_frames(scenes: list[Scene], settings: VideoSettings) -> Iterator[np.ndarray]:

@@ -1,9 +1,8 @@
-"""The trial loop of the paper's Table 1: sense, act, learn, per step; one record per trial."""
+"""Runs of trials: one agent trained on fresh fields, one record per trial, in one piece or in stages."""
 
 from __future__ import annotations
 
 import tempfile
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,9 +12,26 @@ import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon, load_agent
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_agent, make_env, to_env_action
+from physics_minefield.lab.factories import make_agent, make_env
+from physics_minefield.lab.rollout import Episode, play
 
 TRIAL_COLUMNS = ("run", "trial", "outcome", "steps", "shortest_distance", "nodes", "epsilon", "us_cycle", "us_agent")
+
+
+def trial_record(run: int, trial: int, episode: Episode, nodes: int, epsilon: float) -> dict:
+    """The record of one trial (the columns of ``TRIAL_COLUMNS``): outcome, length, size, cost per step."""
+    steps = int(episode.info["steps"])
+    return {
+        "run": run,
+        "trial": trial,
+        "outcome": episode.info["outcome"],
+        "steps": steps,
+        "shortest_distance": episode.info["shortest_distance"],
+        "nodes": nodes,
+        "epsilon": round(epsilon, 6),
+        "us_cycle": round(episode.cycle_ns / 1000 / max(steps, 1), 3),
+        "us_agent": round(episode.agent_ns / 1000 / max(steps, 1), 3),
+    }
 
 
 GROUP_SALT = 0x5EED  # mixed into the seeds of every seed group but group 0
@@ -67,49 +83,12 @@ def play_stage(
         agent = make_agent(config, agent_seed, env)
         if config.rules:
             agent.insert_rules(config.parsed_rules())
-    clock = time.perf_counter_ns
     records = []
-    sarsa = getattr(getattr(agent, "params", None), "td_rule", "q") == "sarsa"
-    bootstrapped = getattr(getattr(agent, "params", None), "timeout", "terminal") == "bootstrap"
     for trial in range(start, config.trials if stop is None else min(stop, config.trials)):
         if trial:
             obs, info = env.reset()
-        t0 = clock()
-        action = agent.act(obs, info.get("action_mask"))
-        agent_ns = cycle_ns = clock() - t0
-        while True:
-            t1 = clock()
-            next_obs, reward, terminated, truncated, next_info = env.step(to_env_action(env, action))
-            t2 = clock()
-            done = terminated or truncated
-            next_mask = None if terminated else next_info.get("action_mask")  # a time-out keeps its true mask
-            if sarsa:  # the next action is chosen first: its Q is the target (at a time-out only if it bootstraps)
-                needed = not done or (truncated and bootstrapped)
-                next_action = agent.act(next_obs, next_mask) if needed else None
-                agent.learn(obs, action, reward, next_obs, terminated, next_mask, next_action, truncated)
-            else:
-                agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
-                next_action = None if done else agent.act(next_obs, next_mask)
-            t3 = clock()
-            agent_ns += t3 - t2
-            cycle_ns += t3 - t1
-            obs, info, action = next_obs, next_info, next_action
-            if done:
-                break
-        steps = next_info["steps"]
-        records.append(
-            {
-                "run": run,
-                "trial": trial + 1,
-                "outcome": next_info["outcome"],
-                "steps": steps,
-                "shortest_distance": next_info["shortest_distance"],
-                "nodes": agent.n_nodes,
-                "epsilon": round(agent.epsilon, 6),
-                "us_cycle": round(cycle_ns / 1000 / max(steps, 1), 3),
-                "us_agent": round(agent_ns / 1000 / max(steps, 1), 3),
-            }
-        )
+        episode = play(agent, env, obs, info)
+        records.append(trial_record(run, trial + 1, episode, agent.n_nodes, agent.epsilon))
         agent.exploration.step()
         if progress is not None:
             progress(1)

@@ -1,0 +1,86 @@
+"""The one episode loop of the lab (the paper's Table 1): sense, act, step, learn, until the episode ends.
+
+Training, greedy evaluation, the scripted rule and recording all play episodes through
+``play``: it calls the agent and the environment in one order (with SARSA the next action is
+chosen before learning, since its Q is the target), and times the agent and the whole step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+
+from falcon_core import Decision
+from falcon_core.agent import Agent
+from physics_minefield.lab.factories import to_env_action
+
+
+@dataclass
+class Episode:
+    """What one episode gave: its last step's info (outcome, steps, ...) and what it cost."""
+
+    info: dict  # the info of the last step: "outcome", "steps", "shortest_distance", the pose
+    agent_ns: int  # nanoseconds in the agent (act, and learn when learning)
+    cycle_ns: int  # nanoseconds of the whole steps (the environment and the agent)
+    decisions: int  # calls of act
+    explored: int  # of which explored (a random action)
+
+
+#: called after every environment step with the action taken, the decision behind it and the step's info
+StepHook = Callable[[object, Decision, dict], None]
+
+
+def play(
+    agent: Agent,
+    env: gym.Env,
+    obs: object,
+    info: dict,
+    *,
+    learn: bool = True,
+    explore: bool = True,
+    after_step: StepHook | None = None,
+) -> Episode:
+    """Play one episode from ``obs`` and ``info`` (just after a reset); learn every transition if ``learn``.
+
+    A time-out is passed to ``learn`` as ``truncated`` with the next state's true mask, so the
+    agent's own ``timeout`` setting decides whether it ends the episode; SARSA chooses the next
+    action at a time-out only when the agent bootstraps there.
+    """
+    params = getattr(agent, "params", None)
+    sarsa = learn and getattr(params, "td_rule", "q") == "sarsa"
+    bootstrapped = getattr(params, "timeout", "terminal") == "bootstrap"
+    clock = time.perf_counter_ns
+    t0 = clock()
+    action = agent.act(obs, info.get("action_mask"), explore=explore)
+    agent_ns = cycle_ns = clock() - t0
+    decision, decisions, explored = agent.last_decision, 1, int(agent.last_decision.explored)
+    while True:
+        t1 = clock()
+        next_obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
+        t2 = clock()
+        done = terminated or truncated
+        next_mask = None if terminated else info.get("action_mask")  # a time-out keeps its true mask
+        next_action = None
+        if sarsa:  # the next action is chosen first: its Q is the target
+            if not done or (truncated and bootstrapped):
+                next_action = agent.act(next_obs, next_mask, explore=explore)
+            agent.learn(obs, action, reward, next_obs, terminated, next_mask, next_action, truncated)
+        else:
+            if learn:
+                agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
+            if not done:
+                next_action = agent.act(next_obs, next_mask, explore=explore)
+        t3 = clock()
+        agent_ns += t3 - t2
+        cycle_ns += t3 - t1
+        if after_step is not None:  # the environment is as the step left it: acting and learning do not touch it
+            after_step(action, decision, info)
+        if done:
+            return Episode(info, agent_ns, cycle_ns, decisions, explored)
+        decisions += 1
+        decision = agent.last_decision
+        explored += int(decision.explored)
+        obs, action = next_obs, next_action
