@@ -76,9 +76,13 @@ def test_an_unreachable_dask_scheduler_leaves_nothing_behind(tmp_path):
 def test_interrupting_a_two_worker_run_keeps_finished_runs_and_leaves_no_worker(tmp_path):
     """Ctrl-C: queued runs cancelled at once, finished runs on disk, workers gone, exit 130; a rerun completes."""
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "physics_minefield.lab.cli", "train", "--trials", "400", "--runs", "12"]
+    command = [sys.executable, "-m", "physics_minefield.lab.cli", "train", "--trials", "1500", "--runs", "12"]
     command += ["--workers", "2", "--size", "8", "--mines", "3", "--out", str(out), "--quiet"]
-    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as a shell delivers it: the default disposition (a process that inherits SIGINT ignored from its
+    # parent never raises KeyboardInterrupt, whatever this package does)
+    process = subprocess.Popen(
+        command, stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list((out / "runs").glob("run*.csv"))) < 2:
         time.sleep(0.05)
