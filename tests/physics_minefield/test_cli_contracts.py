@@ -5,20 +5,11 @@ import json
 import os
 
 import pytest
+from commands import TINY, run_main
 
 from physics_minefield.errors import MinefieldError
-from physics_minefield.lab.cli import main
 from physics_minefield.lab.executors import ClusterError, Execution, Executor
 from physics_minefield.noise import parse_noise
-
-TINY = ["--size", "6", "--mines", "2", "--quiet"]
-
-
-def run_main(args: list[str]) -> int:
-    try:
-        return main(args)
-    except SystemExit as exit_info:
-        return int(exit_info.code)
 
 
 @pytest.fixture(scope="module")

@@ -12,24 +12,15 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from commands import TINY, run_main
 
 from falcon_core import ParameterError, TDFalcon
-from physics_minefield.lab.cli import main
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.recording import play_episode, snapshot
 from physics_minefield.lab.results import FolderLock, run_experiment
 from physics_minefield.lab.trials import run_trials
 from render.scene import Ray, Scene, interpolate
-
-TINY = ["--size", "6", "--mines", "2", "--quiet"]
-
-
-def run_main(args: list[str]) -> int:
-    try:
-        return main(args)
-    except SystemExit as exit_info:
-        return int(exit_info.code)
 
 
 def test_sarsa_runs_through_the_trial_loop():
