@@ -208,12 +208,31 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> di
         return dataclasses.asdict(BPParameters(**values))
     selection = "direct" if agent == "da" else "enumerate"
     continuous = env.steering
-    preset = values.pop("preset", None)
-    preset = default_preset(selection, continuous) if preset is None else preset
-    merged = {**preset_values(preset), **TASK_VALUES.get(preset, {}), **values}
+    named = values.pop("preset", None)
+    preset = default_preset(selection, continuous) if named is None else named
+    world = world_values(env) if named is None and agent == "da" else {}
+    merged = {**preset_values(preset), **TASK_VALUES.get(preset, {}), **world, **values}
     resolved = FalconParameters.build({}, merged)
     resolved.check_mode(selection, continuous)
     return {"preset": preset, **resolved.to_dict()}
+
+
+def world_values(env: EnvConfig) -> dict:
+    """What the lab adds to DA's default in the continuous world: the best arm measured there.
+
+    With the steering action, random steering takes one of as many values as the world has sonar
+    rays, so that what is explored is what the sensor measured (the library's ``explore_lattice``;
+    the number comes from the world), and the two-sided bound of the Q update. With the five
+    moves, verification whose look-ups read only the boxes that contain the state. The grid
+    world keeps the library's default.
+    """
+    if env.kind != "continuous":
+        return {}
+    if env.steering:
+        from physics_minefield.sensors import SONAR_OFFSETS
+
+        return {"explore_lattice": len(SONAR_OFFSETS), "bound": "both"}
+    return {"verify_margin": 0.25, "lookup_containment": True}
 
 
 def load_toml(path: str | Path, option: str = "--config") -> dict:

@@ -21,17 +21,22 @@ from physics_minefield.lab.webpage import write_index
 
 #: label -> (agent, controller, agent parameters)
 ARMS = {
-    "DA steering (continuous preset)": ("da", "steering", {}),
-    "DA steering + verification d=0.25": ("da", "steering", {"verify_margin": 0.25}),
+    "DA steering, the continuous preset alone": ("da", "steering", {"preset": "continuous"}),
+    "DA steering + verification d=0.25": ("da", "steering", {"preset": "continuous", "verify_margin": 0.25}),
     "DA steering, the 0.1 preset (state vigilance 0.3, bootstrapped terminal)": (
         "da",
         "steering",
-        {"rho": [0.3, 0.95, 0.75], "terminal": "bootstrap"},
+        {"preset": "continuous", "rho": [0.3, 0.95, 0.75], "terminal": "bootstrap"},
     ),
-    "DA steering + exploration on a lattice of 5 steering values": ("da", "steering", {"explore_lattice": 5}),
-    "DA steering + lattice of 5 + two-sided bound": ("da", "steering", {"explore_lattice": 5, "bound": "both"}),
-    "DA five moves (default)": ("da", "moves", {}),
-    "DA five moves + verification d=0.25": ("da", "moves", {"verify_margin": 0.25}),
+    "DA steering + a lattice of the 5 ray directions": (
+        "da",
+        "steering",
+        {"preset": "continuous", "explore_lattice": 5},
+    ),
+    "DA steering (default: the lattice of 5 + two-sided bound)": ("da", "steering", {}),
+    "DA five moves, the robust preset alone": ("da", "moves", {"preset": "robust"}),
+    "DA five moves + verification d=0.25": ("da", "moves", {"preset": "robust", "verify_margin": 0.25}),
+    "DA five moves (default: verification through containing boxes)": ("da", "moves", {}),
     "scripted rule steering (along the ray of its move)": ("scripted", "steering", {}),
     "scripted rule, five moves": ("scripted", "moves", {}),
 }
