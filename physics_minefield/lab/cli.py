@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from falcon_core import AgentFileError, FalconParameters, ParameterError
 from physics_minefield.errors import MinefieldError
-from physics_minefield.lab.config import AGENTS, BASELINES, ENVS, ExperimentConfig, load_toml
+from physics_minefield.lab.config import AGENTS, BASELINES, ENVS, EnvConfig, ExperimentConfig, load_toml
 from physics_minefield.lab.executors import ClusterError, Execution, StopRequested
 from render.errors import RenderError
 
@@ -34,6 +35,25 @@ _ENV_OPTIONS = {
     "controller": "controller",
     "bearing": "bearing",
 }
+#: environment fields whose options are generated from their metadata (type and help written once, in EnvConfig)
+_GENERATED_ENV_FIELDS = [f for f in dataclasses.fields(EnvConfig) if "help" in f.metadata]
+_ENV_OPTIONS.update({f.name: f.name for f in _GENERATED_ENV_FIELDS})
+
+
+def _field_type(f: dataclasses.Field) -> Callable[[str], object]:
+    """The argument type of a generated option, read from the field's annotation."""
+    kind = str(f.type)
+    if "bool" in kind:
+        return _boolean
+    return int if "int" in kind else float
+
+
+def _boolean(text: str) -> bool:
+    if text.lower() not in ("true", "false"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected true or false")
+    return text.lower() == "true"
+
+
 _FLOAT_PARAMS = ("learning_rate", "discount", "initial_q", "epsilon_start", "epsilon_decay", "epsilon_floor")
 _PARAM_HELP = {
     "learning_rate": "TD learning rate of the Q update",
@@ -170,6 +190,14 @@ def _env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bo
         )
         env.add_argument("--controller", choices=("steering", "moves"), help="continuous world (default steering)")
     env.add_argument("--bearing", choices=("octant", "fine", "continuous"), help="continuous world (default octant)")
+    for f in _GENERATED_ENV_FIELDS:
+        env.add_argument(
+            f"--{f.name.replace('_', '-')}",
+            dest=f.name,
+            type=_field_type(f),
+            metavar=f.name.upper(),
+            help=f"{f.metadata['help']} (default: the environment's own)",
+        )
 
 
 def _agent_options(parser: argparse.ArgumentParser) -> None:

@@ -59,13 +59,26 @@ class EnvConfig:
     sonar_mode: str | None = None  # discrete only: "grid" (readings in whole moves) or "continuous"
     controller: str | None = None  # continuous only: "steering" (a Box action) or "moves" (the five moves)
     bearing: str | None = None  # continuous only: "octant", "fine" (16 sectors) or "continuous" (sin, cos)
-    speed: float | None = None  # continuous only: cells per second, in (0, 10]
-    min_speed: float | None = None  # continuous only: slowest speed under speed control, cells/s
-    speed_control: bool | None = None  # continuous only: a second action dimension sets the speed
-    decision_seconds: float | None = None  # continuous only: seconds of motion per decision, in (0, 10]
-    substeps: int | None = None  # continuous only: physics steps per decision, in [1, 1000]
-    sonar_range: float | None = None  # continuous only: farthest sonar reading, in cells, >= 1
-    target_radius: float | None = None  # continuous only: distance that counts as reaching the target, cells
+    # the fields below reach the command line as generated options (--speed, --min-speed, ...), with this help
+    speed: float | None = field(default=None, metadata={"help": "continuous world: cells per second, in (0, 10]"})
+    min_speed: float | None = field(
+        default=None, metadata={"help": "continuous world: slowest speed under speed control, cells/s"}
+    )
+    speed_control: bool | None = field(
+        default=None, metadata={"help": "continuous world: a second action dimension sets the speed (true/false)"}
+    )
+    decision_seconds: float | None = field(
+        default=None, metadata={"help": "continuous world: seconds of motion per decision, in (0, 10]"}
+    )
+    substeps: int | None = field(
+        default=None, metadata={"help": "continuous world: physics steps per decision, in [1, 1000]"}
+    )
+    sonar_range: float | None = field(
+        default=None, metadata={"help": "continuous world: farthest sonar reading, in cells, >= 1"}
+    )
+    target_radius: float | None = field(
+        default=None, metadata={"help": "continuous world: distance that counts as reaching the target, in cells"}
+    )
 
     def __post_init__(self) -> None:
         check_choice("env", self.kind, ENVS)

@@ -151,3 +151,15 @@ def test_a_full_disk_loses_no_run_file_silently(tmp_path, capsys):
     config = json.loads((out / "config.json").read_text())
     assert config["config"]["trials"] == 1000
     assert os.path.getsize(out / "config.json") > 0
+
+
+def test_every_continuous_world_field_is_an_option(tmp_path):
+    """Fields reachable only through TOML before: generated from EnvConfig, parsed by their own types."""
+    out = tmp_path / "c"
+    args = ["train", "--env", "continuous", "--speed", "2", "--substeps", "16", "--decision-seconds", "0.5"]
+    args += ["--speed-control", "true", "--sonar-range", "8", "--target-radius", "0.6", "--min-speed", "0.5"]
+    assert run_main([*args, "--trials", "3", "--evaluation-episodes", "0", "--out", str(out), *TINY]) == 0
+    env = json.loads((out / "config.json").read_text())["config"]["env"]
+    assert (env["speed"], env["substeps"], env["decision_seconds"], env["speed_control"]) == (2.0, 16, 0.5, True)
+    assert (env["sonar_range"], env["target_radius"], env["min_speed"]) == (8.0, 0.6, 0.5)
+    assert run_main(["train", "--speed-control", "maybe", "--out", str(tmp_path / "x"), *TINY]) == 2
