@@ -114,7 +114,10 @@ def comparison(summaries: dict[str, dict], groups: Sequence[int], root: Path) ->
         ]
         for label in labels
     }
-    where = "group 0" if measured == [0] else "held-out groups " + ",".join(map(str, measured))
+    if measured == [0]:
+        where = "group 0"
+    else:
+        where = ("held-out group " if len(measured) == 1 else "held-out groups ") + ",".join(map(str, measured))
     profiles = {}
     for label, values in late.items():
         profile = performance_profile(values, PROFILE_THRESHOLDS)
