@@ -107,6 +107,7 @@ class TDFalcon(DiscreteAgent):
         self._kernel = None
         self._kernel_version = -1
         self._wins: list[int] = []  # greedy decisions each committed node has won
+        self._inserted: dict[int, list[np.ndarray]] = {}  # node -> its weights (one array a channel) when inserted
         if self.backend == "compiled":
             self._kernel = new_kernel(
                 "Kernel",
@@ -298,6 +299,25 @@ class TDFalcon(DiscreteAgent):
         new = [np.vstack([old[k][:-1], *[row[k][None, :] for row in rows], old[k][-1:]]) for k in range(3)]
         self.art.set_weights(new)
         self._wins = counts + [0] * len(rows)
+        for offset, row in enumerate(rows):
+            self._inserted[len(counts) + offset] = [np.array(w) for w in row]
+
+    def rule_fates(self) -> list[tuple[int, str]]:
+        """What learning did to each inserted rule, in insertion order: (node, fate).
+
+        "abandoned": its node never won a greedy decision; "unchanged": it won and its weights
+        are those it was inserted with; "refined": it won and learning moved its weights.
+        """
+        fates = []
+        for node, weights in self._inserted.items():
+            if self.wins[node] == 0:
+                fate = "abandoned"
+            elif all(np.array_equal(self.art.weights(k)[node], weights[k]) for k in range(3)):
+                fate = "unchanged"
+            else:
+                fate = "refined"
+            fates.append((node, fate))
+        return fates
 
     # ----------------------------------------------------------------- direct code access
     def _act_direct(self, x1: np.ndarray, valid: np.ndarray) -> int:
@@ -559,6 +579,10 @@ class TDFalcon(DiscreteAgent):
         }
         arrays = {f"w{k}": np.array(self.art.weights(k)) for k in range(3)}
         arrays["wins"] = self.wins
+        arrays["inserted_nodes"] = np.array(list(self._inserted), dtype=np.int64)
+        for k in range(3):
+            width = self.art.channels[k].field_dim
+            arrays[f"inserted_w{k}"] = np.array([w[k] for w in self._inserted.values()]).reshape(-1, width)
         save_archive(path, header, arrays)
 
     @classmethod
@@ -587,6 +611,8 @@ class TDFalcon(DiscreteAgent):
         agent.art.set_weights([arrays[f"w{k}"] for k in range(3)])
         wins = arrays.get("wins", np.zeros(agent.art.n_nodes, dtype=np.int64))  # version 0.1 kept no counts
         agent._wins = [int(v) for v in wins]
+        inserted = arrays.get("inserted_nodes", np.zeros(0, dtype=np.int64))  # kept since version 0.3
+        agent._inserted = {int(n): [arrays[f"inserted_w{k}"][i] for k in range(3)] for i, n in enumerate(inserted)}
         agent.rng.bit_generator.state = header["rng_state"]
         agent.exploration.trial = int(header["trial"])
         agent.context = dict(header.get("context") or {})

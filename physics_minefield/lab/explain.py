@@ -53,6 +53,21 @@ def explain(agent_path: str | os.PathLike, out: str | os.PathLike, config: Exper
             f"| {rank} | {node} | IF {condition} | {rule.action_text()} | {rule.q:.2f} | {rule.wins:,} "
             f"| {rule.wins / total * 100:.1f} |"
         )
+    fates = agent.rule_fates()
+    if fates:
+        counted = {fate: sum(f == fate for _, f in fates) for fate in ("unchanged", "refined", "abandoned")}
+        lines += [
+            "",
+            f"## The {len(fates)} inserted rules: " + ", ".join(f"{n} {fate}" for fate, n in counted.items()),
+            "",
+            "Unchanged: it won greedy decisions with the weights it was inserted with; refined: it won and "
+            "learning moved its box or its Q; abandoned: it never won a greedy decision.",
+            "",
+            "| inserted | node | fate | rule now | won |",
+            "|---|---|---|---|---|",
+        ]
+        for index, (node, fate) in enumerate(fates, start=1):
+            lines.append(f"| {index} | {node} | {fate} | {rules[node]} | {rules[node].wins:,} |")
     atomic_write_text(folder / "rules.md", "\n".join(lines) + "\n")
     if not agent.continuous and agent.state_dim == len(SONAR) + len(BEARINGS):
         plot_boxes(
@@ -62,6 +77,8 @@ def explain(agent_path: str | os.PathLike, out: str | os.PathLike, config: Exper
             f"{len(rules)} rules: the sonar box of each, per bearing of the target (most used first)",
         )
     head = [f"{len(rules)} rules; the {min(TOP, len(rules))} most used ({top_share * 100:.1f}% of decisions):"]
+    if fates:
+        head.insert(0, "inserted rules: " + ", ".join(f"{n} {fate}" for fate, n in counted.items()))
     head += [f"  {rule}" for rule in ranked[:TOP]]
     return (
         "\n".join(head)

@@ -112,3 +112,25 @@ def test_a_rules_file_with_one_bad_rule_inserts_nothing(tmp_path):
     path.write_text("[[rule]]\nif = {\n")
     with pytest.raises(ParameterError, match="not valid TOML"):
         load_rules(path, NAMES, MOVES)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_the_fate_of_each_inserted_rule_is_known_and_saved(backend, tmp_path):
+    """Node 0 wins and learns (refined), node 1 wins without learning (unchanged), node 2 never wins."""
+    source = hand_built()
+    rules = source.rules(NAMES, MOVES)
+    agent = TDFalcon(
+        4, n_actions=2, seed=0, preset="paper", complement_state=(0, 2, 3), rho=(0.0, 0.2, 0.5), backend=backend
+    )
+    extra = rules[1].__class__(**{**rules[1].__dict__, "q": 0.1})  # a third, low-Q copy of rule 2
+    agent.insert_rules([rules[0], rules[1], extra])
+    near_left = np.array([0.4, 0.1, 1.0, 0.0])  # inside node 0's box only
+    far_right = np.array([0.9, 0.8, 0.0, 1.0])  # outside node 0's box: node 1 wins over its low-Q copy
+    assert agent.act(near_left, explore=False) == 1 and agent.last_decision.node == 0
+    assert agent.act(far_right, explore=False) == 0 and agent.last_decision.node == 1
+    agent.learn(near_left, 1, 0.0, near_left, True)  # a failure at node 0's state: its Q moves
+    assert agent.rule_fates() == [(0, "refined"), (1, "unchanged"), (2, "abandoned")]
+    path = tmp_path / "agent.npz"
+    agent.save(path)
+    assert TDFalcon.load(path).rule_fates() == agent.rule_fates()
+    assert TDFalcon(4, n_actions=2).rule_fates() == []  # nothing inserted, nothing to tell

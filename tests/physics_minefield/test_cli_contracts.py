@@ -3,6 +3,8 @@ refused, files named as asked, agents of the other world refused. Each test fail
 
 import json
 import os
+import re
+from pathlib import Path
 
 import pytest
 from commands import TINY, run_main
@@ -163,3 +165,17 @@ def test_every_continuous_world_field_is_an_option(tmp_path):
     assert (env["speed"], env["substeps"], env["decision_seconds"], env["speed_control"]) == (2.0, 16, 0.5, True)
     assert (env["sonar_range"], env["target_radius"], env["min_speed"]) == (8.0, 0.6, 0.5)
     assert run_main(["train", "--speed-control", "maybe", "--out", str(tmp_path / "x"), *TINY]) == 2
+
+
+def test_explain_tells_what_learning_did_to_each_inserted_rule(tmp_path, capsys):
+    rules = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"
+    out = tmp_path / "from-rules"
+    args = ["train", "--rules", str(rules), "--trials", "60", "--evaluation-episodes", "0", "--quiet"]
+    assert run_main([*args, "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert run_main(["explain", str(out / "agent-run0.npz"), "--out", str(tmp_path / "e")]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    counts = dict((w, int(n)) for n, w in re.findall(r"(\d+) (unchanged|refined|abandoned)", head))
+    assert head.startswith("inserted rules:") and sum(counts.values()) == 9  # the nine rules of the file
+    report = (tmp_path / "e" / "rules.md").read_text()
+    assert "## The 9 inserted rules" in report and report.count("| refined |") == counts["refined"]
