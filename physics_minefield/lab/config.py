@@ -41,6 +41,11 @@ ONLY = {
 }
 
 
+def _option(help: str) -> Any:
+    """A field left to the environment's default (None) that the command line offers as an option."""
+    return field(default=None, metadata={"help": help})
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """The task: which environment and its arguments (None: the environment's own default).
@@ -60,25 +65,13 @@ class EnvConfig:
     controller: str | None = None  # continuous only: "steering" (a Box action) or "moves" (the five moves)
     bearing: str | None = None  # continuous only: "octant", "fine" (16 sectors) or "continuous" (sin, cos)
     # the fields below reach the command line as generated options (--speed, --min-speed, ...), with this help
-    speed: float | None = field(default=None, metadata={"help": "continuous world: cells per second, in (0, 10]"})
-    min_speed: float | None = field(
-        default=None, metadata={"help": "continuous world: slowest speed under speed control, cells/s"}
-    )
-    speed_control: bool | None = field(
-        default=None, metadata={"help": "continuous world: a second action dimension sets the speed (true/false)"}
-    )
-    decision_seconds: float | None = field(
-        default=None, metadata={"help": "continuous world: seconds of motion per decision, in (0, 10]"}
-    )
-    substeps: int | None = field(
-        default=None, metadata={"help": "continuous world: physics steps per decision, in [1, 1000]"}
-    )
-    sonar_range: float | None = field(
-        default=None, metadata={"help": "continuous world: farthest sonar reading, in cells, >= 1"}
-    )
-    target_radius: float | None = field(
-        default=None, metadata={"help": "continuous world: distance that counts as reaching the target, in cells"}
-    )
+    speed: float | None = _option("continuous world: cells per second, in (0, 10]")
+    min_speed: float | None = _option("continuous world: slowest speed under speed control, cells/s")
+    speed_control: bool | None = _option("continuous world: a second action dimension sets the speed (true/false)")
+    decision_seconds: float | None = _option("continuous world: seconds of motion per decision, in (0, 10]")
+    substeps: int | None = _option("continuous world: physics steps per decision, in [1, 1000]")
+    sonar_range: float | None = _option("continuous world: farthest sonar reading, in cells, >= 1")
+    target_radius: float | None = _option("continuous world: distance that counts as reaching the target, in cells")
 
     def __post_init__(self) -> None:
         check_choice("env", self.kind, ENVS)

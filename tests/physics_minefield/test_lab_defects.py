@@ -289,8 +289,10 @@ def test_train_from_the_shipped_rules_and_explain_the_agent(tmp_path, capsys):
     assert run_main(["explain", str(out / "agent-run0.npz"), "--out", str(tmp_path / "explained")]) == 0
     printed = capsys.readouterr().out
     assert "most used" in printed and "THEN" in printed
-    table = (tmp_path / "explained" / "rules.md").read_text().splitlines()
-    assert sum(line.startswith("| ") and "IF" in line for line in table) == agent.n_nodes
+    report = (tmp_path / "explained" / "rules.md").read_text()
+    every_rule, inserted = report.split("## The 9 inserted rules")
+    assert sum(line.startswith("| ") and "IF" in line for line in every_rule.splitlines()) == agent.n_nodes
+    assert sum(line.startswith("| ") and "IF" in line for line in inserted.splitlines()) == 9
     assert (tmp_path / "explained" / "rules.png").stat().st_size > 1000
 
 
