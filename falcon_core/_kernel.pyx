@@ -13,7 +13,6 @@ from falcon_core.exploration import lattice_point
 
 cimport numpy as cnp
 from libc.math cimport INFINITY, isfinite
-from cpython.mem cimport PyMem_Free, PyMem_Malloc
 from libc.string cimport memcmp, memcpy
 
 cnp.import_array()
@@ -307,8 +306,9 @@ cdef class Kernel:
     cdef const double* searched  # the state of the direct-access search under way
     cdef double x3[2]
     cdef double greedy3[2]
-    cdef double* q_of  # the look-ups of one decision, by action (n_actions entries each, heap-allocated)
-    cdef char* looked_up
+    cdef cnp.ndarray action_buffers  # q_of, looked_up, node_of and picks: n_actions entries each
+    cdef double* q_of  # the look-ups of one decision, by action
+    cdef double* looked_up  # 1 once q_of holds this decision's look-up of the action
     cdef int* node_of
     cdef int* picks
     # the last decision
@@ -317,7 +317,7 @@ cdef class Kernel:
     cdef readonly bint last_explored
 
     def __cinit__(self, int state_dim, object complement, int n_actions, int action_dim, dict p, bint direct):
-        cdef int k
+        cdef int k, width
         self.state_dim = state_dim
         self.complement_array = np.ascontiguousarray(complement, dtype=np.int_)
         self.complement = <long*> cnp.PyArray_DATA(self.complement_array)
@@ -327,13 +327,13 @@ cdef class Kernel:
         self.n_actions = n_actions
         self.action_dim = action_dim
         self.d2 = 2 * action_dim if self.continuous else n_actions
-        # the per-action buffers: any number of actions (no fixed-size arrays to overrun)
-        self.q_of = <double*> PyMem_Malloc(max(n_actions, 1) * sizeof(double))
-        self.looked_up = <char*> PyMem_Malloc(max(n_actions, 1) * sizeof(char))
-        self.node_of = <int*> PyMem_Malloc(max(n_actions, 1) * sizeof(int))
-        self.picks = <int*> PyMem_Malloc(max(n_actions, 1) * sizeof(int))
-        if not (self.q_of and self.looked_up and self.node_of and self.picks):
-            raise MemoryError("the compiled kernel could not allocate its per-action buffers")
+        # the per-action buffers, sized for any number of actions (two doubles, then two ints, an action)
+        width = max(n_actions, 1)
+        self.action_buffers = np.zeros(3 * width, dtype=np.float64)
+        self.q_of = _data(self.action_buffers)
+        self.looked_up = self.q_of + width
+        self.node_of = <int*> (self.looked_up + width)
+        self.picks = self.node_of + width
         for k in range(3):
             self.alpha[k] = p["alpha"][k]
             self.beta[k] = p["beta"][k]
@@ -376,12 +376,6 @@ cdef class Kernel:
         self.last_node = -1
         self.last_q = float("nan")
         self.last_explored = False
-
-    def __dealloc__(self):
-        PyMem_Free(self.q_of)
-        PyMem_Free(self.looked_up)
-        PyMem_Free(self.node_of)
-        PyMem_Free(self.picks)
 
     def bind(self, list weights, list norms, list inverses, int n):
         """Work on these arrays (FusionART's, capacity rows each) with ``n`` committed nodes; clears the caches.
@@ -455,6 +449,12 @@ cdef class Kernel:
     # ----------------------------------------------------------------- per-node quantities
     cdef inline double readout(self, int j) noexcept:
         return self.w3[2 * j]
+
+    cdef inline bint outside(self, const double* over1, int j) noexcept:
+        """Whether committed node j's state box holds the state (overlaps ``over1``) by less than the containment."""
+        if j >= self.n:
+            return False
+        return (over1[j] / self.norm1[j] if self.norm1[j] > 0.0 else 1.0) < self.containment
 
     cdef inline double match_of(self, _Cache cache, Py_ssize_t slot, int j) noexcept:
         cdef double norm = cache.norms[slot]
@@ -542,7 +542,7 @@ cdef class Kernel:
     cdef double lookup(self, Py_ssize_t slot, int a):
         """Q(s, a) of the state in cache slot ``slot``: (S, onehot(a), (1, 1)), reward left out of the choice."""
         cdef int j, node, top = 0
-        cdef double c, w, fit, best = -INFINITY
+        cdef double c, w, best = -INFINITY
         cdef bint unused
         cdef _Search s = self.inner
         cdef double* over1 = self.cache1.overlaps + slot * self.capacity
@@ -551,10 +551,8 @@ cdef class Kernel:
         for j in range(self.n + 1):
             w = self.w2[j * self.d2 + a]
             c = self.term1[j] + (w * self.inv2[j]) * self.gamma[1]
-            if self.lookup_contain and j < self.n:  # only boxes that contain the state answer
-                fit = over1[j] / self.norm1[j] if self.norm1[j] > 0.0 else 1.0
-                if fit < self.containment:
-                    c = -INFINITY
+            if self.lookup_contain and self.outside(over1, j):  # only boxes that contain the state answer
+                c = -INFINITY
             s.choice[j] = c
             s.ok[j] = w >= self.rho[1] or j == self.n
             if c > best:
@@ -564,7 +562,7 @@ cdef class Kernel:
             node = top
         else:
             node = self.search(s, slot, NO_VERIFY, False, &unused)
-        self.looked_up[a] = True
+        self.looked_up[a] = 1.0
         self.node_of[a] = node
         self.q_of[a] = self.initial_q if node == self.n else self.readout(node)
         return self.q_of[a]
@@ -572,7 +570,7 @@ cdef class Kernel:
     cdef void forget_lookups(self) noexcept:
         cdef int a
         for a in range(self.n_actions):
-            self.looked_up[a] = False
+            self.looked_up[a] = 0.0
 
     cdef int direct_search(self, const double* x, bint masked, bint verify):
         """DA: one search with (S, the valid actions, (1, 0)) over all three channels."""
@@ -581,7 +579,7 @@ cdef class Kernel:
         cdef double* over1 = self.cache1.overlaps + slot * self.capacity
         cdef _Search s = self.outer
         cdef int j
-        cdef double c, o2, o3, fit
+        cdef double c, o2, o3
         cdef bint ok
         cdef bint unused
         for j in range(self.n + 1):
@@ -589,12 +587,9 @@ cdef class Kernel:
             o3 = overlap(self.greedy3, self.w3 + 2 * j, 2)
             c = (self.term1[j] + (o2 * self.inv2[j]) * self.gamma[1]) + (o3 * self.inv3[j]) * self.gamma[2]
             ok = True
-            if j < self.n:
-                if self.use_containment:
-                    fit = over1[j] / self.norm1[j] if self.norm1[j] > 0.0 else 1.0
-                    if fit < self.containment:
-                        c = -INFINITY
-                        ok = False
+            if self.use_containment and self.outside(over1, j):
+                c = -INFINITY
+                ok = False
             s.choice[j] = c
             s.ok[j] = ok
         if verify and self.verify:

@@ -16,7 +16,7 @@ TERMINALS = ("direct", "bootstrap", "absorbing")
 TIMEOUTS = ("terminal", "bootstrap")
 BOUNDS = ("upper", "both", "none")
 SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "lookup_containment")
-#: switches measured and removed (docs/method.md keeps their figures): the only value an old file may hold
+#: switches measured and retired in version 0.3: the only value an agent file of an earlier version may hold
 RETIRED = {
     "verify_tracking": True,
     "selection_q_floor": None,

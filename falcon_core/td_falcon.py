@@ -308,9 +308,9 @@ class TDFalcon(DiscreteAgent):
         "abandoned": its node never won a greedy decision; "unchanged": it won and its weights
         are those it was inserted with; "refined": it won and learning moved its weights.
         """
-        fates = []
+        fates, wins = [], self.wins
         for node, weights in self._inserted.items():
-            if self.wins[node] == 0:
+            if wins[node] == 0:
                 fate = "abandoned"
             elif all(np.array_equal(self.art.weights(k)[node], weights[k]) for k in range(3)):
                 fate = "unchanged"
@@ -393,7 +393,7 @@ class TDFalcon(DiscreteAgent):
         state = art.activation(STATE, x1)
         choice = (art.weights(ACTION)[:, actions] * art.inverse_denominator(ACTION)[:, None]) * p.gamma[ACTION]
         choice += state.term[:, None]
-        if p.lookup_containment and p.containment is not None:  # only boxes that contain the state answer
+        if p.lookup_containment:  # only boxes that contain the state answer (check_mode: containment is set)
             outside = state.fit < p.containment
             outside[n] = False
             choice[outside] = -np.inf

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import json
 import math
 import re
 import sys
 import warnings
 from collections.abc import Mapping, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -257,7 +259,8 @@ def tune(
             with_values(base, {dimension.name: value})
     folder = check_writable(out)
     storage = settings.storage or f"sqlite:///{(folder / 'study.db').resolve()}"
-    with FolderLock(folder) if settings.storage is None else _no_lock(), Executor(execution) as executor:
+    # with a shared storage several processes work on one study: the output folder is not locked then
+    with FolderLock(folder) if settings.storage is None else nullcontext(), Executor(execution) as executor:
         study = optuna.create_study(
             storage=optuna.storages.RDBStorage(storage, heartbeat_interval=60, grace_period=180),
             study_name=settings.study_name,
@@ -345,7 +348,7 @@ def _check_study(study: Any, base: ExperimentConfig, space: Sequence[Dimension],
         "objective": settings.objective,
         "report_every": settings.report_every,
     }
-    identity = _plain(identity)
+    identity = json.loads(json.dumps(identity))  # the JSON form a study's attributes store (tuples as lists)
     stored = study.user_attrs.get("identity")
     if stored is None:
         study.set_user_attr("identity", identity)
@@ -364,25 +367,6 @@ def _check_study(study: Any, base: ExperimentConfig, space: Sequence[Dimension],
         )
 
 
-def _plain(value: object) -> object:
-    """JSON-equal form (tuples as lists), as a study's attributes store it."""
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
-
-class _no_lock:
-    """A shared storage: several processes work on the study, so the output folder is not locked."""
-
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
-
-
 def _toml(config: ExperimentConfig) -> str:
     """The configuration as a TOML file that ``minefield train --config`` reads (None values left out)."""
     import tomli_w
@@ -397,7 +381,8 @@ def _toml(config: ExperimentConfig) -> str:
 
 
 def _plots(optuna: Any, study: Any, folder: Path) -> None:
-    """Optuna's optimisation history and parameter importances as PNG files (importances need 2+ samples)."""
+    """Optuna's optimisation history and parameter importances as PNG files (importances from
+    ``IMPORTANCE_SAMPLES`` completed samples on)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
