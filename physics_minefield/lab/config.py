@@ -43,9 +43,9 @@ ONLY = {
 }
 
 
-def _option(help: str, default: Any = None, option: str | None = None, choices: tuple = ()) -> Any:
-    """A field the command line offers as ``--option`` (default: the field's name), with this help and
-    the field's default (None: the environment's own) written once, here."""
+def option(help: str, default: Any = None, option: str | None = None, choices: tuple = ()) -> Any:
+    """A dataclass field the command line offers as ``--option`` (default: the field's name), with this
+    help, these choices and the field's default written once, here."""
     return field(default=default, metadata={"help": help, "option": option, "choices": choices})
 
 
@@ -57,23 +57,23 @@ class EnvConfig:
     place; a field of the other environment is refused.
     """
 
-    kind: str = _option("discrete (Minefield-v0) or continuous (MinefieldContinuous-v0)", "discrete", "env", ENVS)
-    size: int = _option("cells a side, in [4, 256]", 16)
-    n_mines: int = _option("mines, in [0, size^2 - 2]", 10, "mines")
-    max_steps: int = _option("decisions before a time-out, >= 1", 30)
-    reward_scheme: str = _option("reward scheme", "delayed", "reward", ("delayed", "immediate"))
-    noise: str = _option("sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1 ('': none)", "")
-    sonar_filter: int = _option("under noise, each ray reports the mean of its last N readings along the same line", 1)
-    sonar_mode: str | None = _option("discrete world: sonar readings in whole moves or not", None, "sonar", SONARS)
-    controller: str | None = _option("continuous world: a steering angle or the five moves", None, None, CONTROLLERS)
-    bearing: str | None = _option("continuous world: 8 or 16 sectors, or (sin, cos)", None, None, BEARINGS)
-    speed: float | None = _option("continuous world: cells per second, in (0, 10]")
-    min_speed: float | None = _option("continuous world: slowest speed under speed control, cells/s")
-    speed_control: bool | None = _option("continuous world: a second action dimension sets the speed (true/false)")
-    decision_seconds: float | None = _option("continuous world: seconds of motion per decision, in (0, 10]")
-    substeps: int | None = _option("continuous world: physics steps per decision, in [1, 1000]")
-    sonar_range: float | None = _option("continuous world: farthest sonar reading, in cells, >= 1")
-    target_radius: float | None = _option("continuous world: distance that counts as reaching the target, in cells")
+    kind: str = option("discrete (Minefield-v0) or continuous (MinefieldContinuous-v0)", "discrete", "env", ENVS)
+    size: int = option("cells a side, in [4, 256]", 16)
+    n_mines: int = option("mines, in [0, size^2 - 2]", 10, "mines")
+    max_steps: int = option("decisions before a time-out, >= 1", 30)
+    reward_scheme: str = option("reward scheme", "delayed", "reward", ("delayed", "immediate"))
+    noise: str = option("sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1 ('': none)", "")
+    sonar_filter: int = option("under noise, each ray reports the mean of its last N readings along the same line", 1)
+    sonar_mode: str | None = option("discrete world: sonar readings in whole moves or not", None, "sonar", SONARS)
+    controller: str | None = option("continuous world: a steering angle or the five moves", None, None, CONTROLLERS)
+    bearing: str | None = option("continuous world: 8 or 16 sectors, or (sin, cos)", None, None, BEARINGS)
+    speed: float | None = option("continuous world: cells per second, in (0, 10]")
+    min_speed: float | None = option("continuous world: slowest speed under speed control, cells/s")
+    speed_control: bool | None = option("continuous world: a second action dimension sets the speed (true/false)")
+    decision_seconds: float | None = option("continuous world: seconds of motion per decision, in (0, 10]")
+    substeps: int | None = option("continuous world: physics steps per decision, in [1, 1000]")
+    sonar_range: float | None = option("continuous world: farthest sonar reading, in cells, >= 1")
+    target_radius: float | None = option("continuous world: distance that counts as reaching the target, in cells")
 
     def __post_init__(self) -> None:
         check_choice("env", self.kind, ENVS)

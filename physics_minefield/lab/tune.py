@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from falcon_core import ParameterError
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig, load_toml
+from physics_minefield.lab.config import EnvConfig, ExperimentConfig, load_toml, option
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution, Executor
 from physics_minefield.lab.report import comparison, grouped, table
@@ -212,13 +212,21 @@ def figures(per_run: Sequence[Sequence[dict]], evaluations: Sequence[dict | None
 class TuneSettings:
     """How a study searches: its size, objective, pruning, storage."""
 
-    n_trials: int = 20  # samples the study holds when it ends (a rerun with more continues the study), >= 1
-    objective: str = "late"  # a weighted sum of METRICS, maximised
-    report_every: int = 500  # trials between reports of the learning curve to the pruner, >= 1
-    prune: bool = True  # stop samples whose learning curve falls below the median of earlier ones
-    storage: str | None = None  # an Optuna storage URL; None: sqlite in the output folder
-    study_name: str = "minefield-tune"  # the study's name in its storage
-    held_out_runs: int | None = None  # runs a seed group of the held-out measurement, >= 1; None: as many as a sample
+    n_trials: int = option("samples in the study, >= 1 (a rerun with more continues the study)", 20)
+    objective: str = option(
+        "maximised: a weighted sum of late, early, greedy, nodes and us_agent, e.g. late-0.001*nodes "
+        "(late: success in the last 1000 trials)",
+        "late",
+    )
+    report_every: int = option("trials between reports of the learning curve to the pruner, >= 1", 500)
+    prune: bool = option("stop samples whose learning curve falls below the median of earlier ones", True)
+    storage: str | None = option(
+        "an Optuna storage URL shared by several processes or machines (None: sqlite in the output folder)"
+    )
+    study_name: str = option("the study's name in its storage", "minefield-tune")
+    held_out_runs: int | None = option(
+        "runs a seed group when the best is measured on the held-out groups, >= 1 (None: as many as a sample)"
+    )
 
     def __post_init__(self) -> None:
         if isinstance(self.n_trials, bool) or not isinstance(self.n_trials, int) or self.n_trials < 1:

@@ -1,0 +1,267 @@
+"""The ``minefield`` command's subcommands: each turns its parsed options into a configuration and calls one
+library function of the lab with it."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+from falcon_core import ParameterError
+from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig, load_toml
+from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.options import CHANNEL_PARAMS, FLOAT_PARAMS, TRAINING_OPTIONS
+
+#: the environment's fields, each an option whose value build_config reads
+_ENV_FIELDS = dataclasses.fields(EnvConfig)
+
+
+def execution(args: argparse.Namespace) -> Execution:
+    """How the runs of a command are executed: workers, a Dask scheduler, force, progress bars."""
+    return Execution(workers=args.workers, dask=args.dask, force=args.force, progress=not args.quiet)
+
+
+def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) -> ExperimentConfig:
+    """The configuration from the command's defaults, then ``--config``, then explicit options."""
+    keys = ("agent", "trials", "runs", "seed", "block", "evaluation_episodes")
+    data: dict = {k: v for k, v in defaults.items() if k in (*keys, "env")}
+    if getattr(args, "config", None):
+        loaded = load_toml(args.config)
+        if study and ({"agent", "params"} & set(loaded)):
+            raise ParameterError(
+                f"--config {args.config}: this study sets the agents and their parameters itself; "
+                "remove 'agent' and [params] from the file"
+            )
+        data.update({k: v for k, v in loaded.items() if k not in ("env", "params")})
+        env = loaded.get("env", {})
+        data["env"] = {**defaults.get("env", {}), **env} if isinstance(env, dict) else env
+        data["params"] = loaded.get("params", {})
+    for key in keys:
+        if getattr(args, key, None) is not None:
+            data[key] = getattr(args, key)
+    if not isinstance(data.get("env", {}), dict) or not isinstance(data.get("params", {}), dict):
+        return ExperimentConfig.from_dict(data)  # refuses a non-table env or params with its own message
+    env = dict(data.get("env", {}))
+    for f in _ENV_FIELDS:
+        if getattr(args, f.name, None) is not None:
+            env[f.name] = getattr(args, f.name)
+    data["env"] = env
+    params = dict(data.get("params", {}))
+    for key in ("preset", *CHANNEL_PARAMS, *FLOAT_PARAMS):
+        if getattr(args, key, None) is not None:
+            params[key] = getattr(args, key)
+    params.update(dict(getattr(args, "param", []) or []))
+    data["params"] = params
+    if getattr(args, "rules", None):
+        loaded = load_toml(args.rules, "--rules")
+        if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
+            raise ParameterError(f"--rules {args.rules}: expected [[rule]] tables only")
+        data["rules"] = loaded["rule"]
+    return ExperimentConfig.from_dict(data)
+
+
+# ------------------------------------------------------------------------------- commands
+TRAIN = {"agent": "da", "trials": 3000, "runs": 1}
+REPRODUCE = {"trials": 3000, "runs": 10}
+ABLATION = {"agent": "da", "trials": 3000, "runs": 10}
+SWEEP = {"trials": 3000, "runs": 5}
+CONTINUOUS = {"trials": 3000, "runs": 5, "env": {"kind": "continuous"}}  # each arm sets its controller
+VIDEO = {"agent": "da", "trials": 1500, "runs": 1}
+TUNE = {"agent": "da", "trials": 3000, "runs": 5}
+
+
+def train(args: argparse.Namespace) -> None:
+    """Train one agent for some runs on each seed group; print each group's late success."""
+    from physics_minefield.lab.report import grouped
+    from physics_minefield.lab.results import run_many
+
+    config = build_config(args, TRAIN)
+    summaries = run_many(grouped({config.agent: (config, Path(args.out))}, args.seed_groups), execution(args))
+    for summary, group in zip(summaries.values(), args.seed_groups):
+        late = summary["late"]
+        greedy = summary["greedy"]["success"]["mean"]
+        print(
+            f"{config.agent} (seed group {group}): late success {late['success']['mean'] * 100:.1f}% "
+            f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
+            + ("" if greedy != greedy else f"greedy {greedy * 100:.1f}%, ")
+            + f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.1f} us/step (agent)"
+        )
+    print(f"results in {args.out}")
+
+
+def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, ...]:
+    if text is None:
+        return tuple(known)
+    labels = tuple(a.strip() for a in text.split(","))
+    for label in labels:
+        if label not in known:
+            raise ParameterError(f"{option} {label!r} is not allowed: expected some of {', '.join(known)}")
+    return labels
+
+
+def reproduce(args: argparse.Namespace) -> None:
+    """The paper's comparison: DA (default and paper), AE and BP, and the baselines if asked."""
+    from physics_minefield.lab.studies.reproduce import AGENTS as LABELS
+    from physics_minefield.lab.studies.reproduce import BASELINE_LABELS, reproduce
+
+    labels = _labels(args.agents, list(LABELS), "--agents")
+    if args.baselines:
+        labels += tuple(BASELINE_LABELS)
+    config = build_config(args, REPRODUCE, study=True)
+    print(reproduce(args.out, config, labels, groups=args.seed_groups, execution=execution(args)))
+
+
+def ablation(args: argparse.Namespace) -> None:
+    """The switches of direct code access one by one, on the same seeds."""
+    from physics_minefield.lab.studies.ablation import ablation
+
+    config = build_config(args, ABLATION, study=True)
+    print(ablation(args.out, config, groups=args.seed_groups, execution=execution(args)))
+
+
+def continuous(args: argparse.Namespace) -> None:
+    """The continuous world's study: DA steering and driving the five moves beside the rule and PPO."""
+    from physics_minefield.lab.studies.continuous import continuous_study
+
+    config = build_config(args, CONTINUOUS, study=True)
+    text = continuous_study(args.out, config, args.baselines, groups=args.seed_groups, execution=execution(args))
+    print(text)
+
+
+def sweep(args: argparse.Namespace) -> None:
+    """Success and nodes against the level of one sensor-noise model."""
+    from physics_minefield.lab.studies.noise_sweep import noise_sweep
+
+    try:
+        levels = tuple(float(v) for v in args.levels.split(","))
+    except ValueError:
+        raise ParameterError(f"--levels {args.levels!r} is not allowed: expected numbers like 0,0.5,1") from None
+    agents = AGENTS if args.agents is None else tuple(a.strip() for a in args.agents.split(","))
+    if args.baselines and "ppo" not in agents:
+        agents += ("ppo",)
+    rows = noise_sweep(
+        args.out,
+        build_config(args, SWEEP, study=True),
+        agents=agents,
+        model=args.noise_model,
+        levels=levels,
+        protocol=args.protocol,
+        test_episodes=args.test_episodes,
+        groups=args.seed_groups,
+        execution=execution(args),
+    )
+    print(f"{len(rows)} rows in {Path(args.out) / 'sweep.csv'}; plots sweep_success.png, sweep_nodes.png")
+
+
+def tune(args: argparse.Namespace) -> None:
+    """Choose parameters with Optuna on seed group 0, then measure the best on held-out groups."""
+    from physics_minefield.lab.tune import TuneSettings, parse_dimension, space_from_toml, tune
+
+    space = [parse_dimension(text) for text in args.space]
+    if args.space_file:
+        space += space_from_toml(args.space_file)
+    settings = TuneSettings(**{f.name: getattr(args, f.name) for f in dataclasses.fields(TuneSettings)})
+    groups = tuple(g for g in args.seed_groups if g != 0) or (1, 2)
+    print(tune(args.out, build_config(args, TUNE), space, settings, groups, execution(args)))
+
+
+def report(args: argparse.Namespace) -> None:
+    """Write a results folder's index.html."""
+    from physics_minefield.lab.webpage import write_index
+
+    if not Path(args.folder).is_dir():
+        raise ParameterError(f"folder={args.folder!r} is not allowed: expected a results folder that exists")
+    print(f"wrote {write_index(args.folder)}")
+
+
+def demo(args: argparse.Namespace) -> None:
+    """The main job: train DA on the paper's field, print its curve, write its plot and video."""
+    from physics_minefield.lab.demo import demo
+
+    print(demo(args.out, args.trials, args.seed, args.episodes, not args.no_video, not args.quiet))
+
+
+def video(args: argparse.Namespace) -> None:
+    """Record greedy episodes of a freshly trained or a saved agent, or of several side by side."""
+    from physics_minefield.lab.recording import VideoSettings, record_comparison, record_video, trained_or_loaded
+    from render.video import VideoWriter
+
+    grid = None
+    if args.tile:
+        try:
+            grid = tuple(int(v) for v in args.tile.split(","))
+        except ValueError:
+            grid = ()
+        if len(grid) != 2 or min(grid) < 1:
+            raise ParameterError(f"--tile {args.tile!r} is not allowed: expected ROWS,COLS like 2,2")
+    settings = VideoSettings(fps=args.fps, size=args.px)
+    VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
+    if args.compare:
+        kinds = _labels(args.compare, AGENTS, "--compare")
+        config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), VIDEO)
+        agents = {
+            kind.upper(): trained_or_loaded(kind, config.replace(agent=kind), not args.quiet)[0] for kind in kinds
+        }
+        info = record_comparison(agents, config, args.out, args.episodes, config.seed, settings, not args.quiet)
+        summary = "; ".join(f"{label} {', '.join(o)}" for label, o in info["outcomes"].items())
+        print(f"wrote {info['path']}: {info['frames']} frames; outcomes {summary}")
+        return
+    saved = args.agent not in AGENTS
+    if saved and Path(args.agent).is_file():  # a saved agent is not trained again: training options change nothing
+        given = [f"--{k.replace('_', '-')}" for k in TRAINING_OPTIONS if getattr(args, k, None) not in (None, [])]
+        if given:
+            raise ParameterError(
+                f"{given[0]} has no effect with a saved agent (--agent {args.agent}): it is not trained again; "
+                "leave it out, or give --agent da, ae or bp to train a fresh one"
+            )
+    kind = "da" if saved else args.agent  # a saved agent: the configuration only sets the world
+    config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), {**VIDEO, "agent": kind})
+    agent, env = trained_or_loaded(args.agent, config, not args.quiet, recorded_world=saved and not env_given(args))
+    info = record_video(agent, env, args.out, args.episodes, config.seed, settings, grid, not args.quiet)
+    print(f"wrote {info['path']}: {info['frames']} frames, outcomes {', '.join(info['outcomes'])}")
+
+
+def rules_study(args: argparse.Namespace) -> None:
+    """The default DA with and without a rules file, and the rules' round trip."""
+    from physics_minefield.lab.studies.rules import rules_study
+
+    config = build_config(args, REPRODUCE, study=True)
+    rules = config.rules
+    config = config.replace(rules=())
+    print(
+        rules_study(
+            args.out,
+            config,
+            rules,
+            start_epsilon=args.start_epsilon,
+            transfer=args.transfer,
+            groups=args.seed_groups,
+            execution=execution(args),
+        )
+    )
+
+
+def explain(args: argparse.Namespace) -> None:
+    """Read a saved TD-FALCON agent as rules."""
+    from physics_minefield.lab.explain import explain
+
+    if args.n_mines is not None:
+        raise ParameterError(
+            "--mines has no effect on explain: a rule's thresholds depend on the world and its size only"
+        )
+    print(explain(args.agent_file, args.out, build_config(args, TRAIN) if env_given(args) else None))
+
+
+def env_given(args: argparse.Namespace) -> bool:
+    """Whether any environment option was given on the command line."""
+    return any(getattr(args, f.name, None) is not None for f in _ENV_FIELDS)
+
+
+def snapshot(args: argparse.Namespace) -> None:
+    """Draw a freshly drawn field to a PNG."""
+    from physics_minefield.lab.factories import make_env
+    from physics_minefield.lab.recording import snapshot
+
+    config = build_config(args, TRAIN)
+    print(f"wrote {snapshot(make_env(config), args.out, config.seed, args.px)}")

@@ -1,0 +1,237 @@
+"""How the ``minefield`` command is made from the lab's dataclasses: fields that carry their option's help,
+the argument types that parse options, and the option groups the commands share."""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from falcon_core import BPParameters, FalconParameters
+from falcon_core.presets import PRESETS
+from physics_minefield.lab.config import AGENTS, BASELINES, EnvConfig, ExperimentConfig
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (the usage is one --help away)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# ------------------------------------------------------------------------------- argument types
+def boolean(text: str) -> bool:
+    """An argument type: true or false."""
+    if text.lower() not in ("true", "false"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected true or false")
+    return text.lower() == "true"
+
+
+def integer(low: int) -> Callable[[str], int]:
+    """An argument type: an integer >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < low:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer >= {low}")
+        return value
+
+    return parse
+
+
+positive, seed = integer(1), integer(0)
+
+
+def triple(text: str) -> tuple[float, float, float]:
+    """An argument type: three numbers, one per channel (state, action, reward)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers like 0.25,0.2,0.5") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers (state, action, reward)")
+    return values  # type: ignore[return-value]
+
+
+def groups(text: str) -> tuple[int, ...]:
+    """``N`` (groups 0 to N-1), or a list of groups and ranges such as ``1,2`` or ``3-3`` or ``1-3``."""
+    bad = f"{text!r} is not allowed: expected N (groups 0..N-1), or groups and ranges like 1,2 or 3-3"
+    if text.strip().isdigit():
+        if int(text) < 1:
+            raise argparse.ArgumentTypeError(bad)
+        return tuple(range(int(text)))
+    values: list[int] = []
+    try:
+        for part in text.split(","):
+            low, _, high = part.partition("-")
+            first, last = int(low), int(high or low)
+            if last < first:
+                raise argparse.ArgumentTypeError(f"{text!r} is not allowed: the range {part!r} runs downward")
+            values += range(first, last + 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(bad) from None
+    if not values or min(values) < 0 or len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(bad)
+    return tuple(values)
+
+
+#: every agent parameter --param may set, with the type its field is annotated with
+PARAM_TYPES = {f.name: str(f.type) for cls in (BPParameters, FalconParameters) for f in dataclasses.fields(cls)}
+
+
+def param(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` for a field of FalconParameters or BPParameters, VALUE read as that field's type."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE, for example verify_margin=0.25")
+    kind = PARAM_TYPES.get(key)
+    if kind is None:
+        raise argparse.ArgumentTypeError(f"unknown parameter {key!r}: expected one of {', '.join(sorted(PARAM_TYPES))}")
+    word = value[1:-1] if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"" else value
+    optional, base = "None" in kind, kind.replace("| None", "").strip()
+    try:
+        if optional and word.lower() == "none":
+            return key, None
+        if base == "bool" and word.lower() in ("true", "false"):
+            return key, word.lower() == "true"
+        if base in ("int", "float", "str"):
+            return key, {"int": int, "float": float, "str": str}[base](word)
+        if base == "tuple":
+            return key, tuple(float(v) for v in word.strip("()[] ").split(","))
+        if base == "Any":
+            return key, ast.literal_eval(value) if value[:1] in "([{0123456789" else word
+    except (ValueError, SyntaxError):
+        pass
+    raise argparse.ArgumentTypeError(f"{key}={value!r} is not allowed: expected a value of type {kind}")
+
+
+# ------------------------------------------------------------------------------- options from fields
+def field_type(f: dataclasses.Field) -> Callable[[str], object]:
+    """The argument type of a generated option, read from the field's annotation."""
+    kind = str(f.type)
+    if "bool" in kind:
+        return boolean
+    return int if "int" in kind else float if "float" in kind else str
+
+
+def add_field_options(
+    group: Any, cls: type, skip: Iterable[str] = (), *, unset: bool = True, none_means: str | None = None
+) -> None:
+    """One option per field of ``cls`` made with ``config.option``, its help and default read from the field.
+
+    With ``unset`` (the configuration's dataclasses), an option left out is None, so a TOML file or the
+    command's own default can fill it; otherwise the option's default is the field's. A boolean field
+    that defaults to True becomes a ``--no-...`` flag; ``none_means`` is printed as the default of a
+    field whose default is None (nothing when it is None: the field's help says it).
+    """
+    for f in dataclasses.fields(cls):
+        if f.name in skip or "help" not in f.metadata:
+            continue
+        name = (f.metadata["option"] or f.name).replace("_", "-")
+        default = none_means if f.default is None else repr(f.default) if f.default == "" else f.default
+        if not unset and f.default is True:
+            group.add_argument(f"--no-{name}", dest=f.name, action="store_false", help=f"do not {f.metadata['help']}")
+            continue
+        text = f.metadata["help"] if default is None else f"{f.metadata['help']} (default {default})"
+        kwargs: dict = {"dest": f.name, "help": text}
+        if not unset:
+            kwargs["default"] = f.default
+        if f.metadata["choices"]:
+            kwargs["choices"] = f.metadata["choices"]
+        else:
+            kwargs.update(type=field_type(f), metavar=name.upper().replace("-", "_"))
+        group.add_argument(f"--{name}", **kwargs)
+
+
+# ------------------------------------------------------------------------------- option groups
+#: agent parameters with an option of their own (any other through --param), with their help
+FLOAT_PARAMS = {
+    "learning_rate": "TD learning rate of the Q update",
+    "discount": "TD discount of the next state's Q",
+    "initial_q": "Q of a state and action nothing is known about",
+    "epsilon_start": "first exploration rate",
+    "epsilon_decay": "fall of the exploration rate per trial",
+    "epsilon_floor": "lowest exploration rate",
+}
+CHANNEL_PARAMS = ("alpha", "beta", "gamma", "rho")
+#: options that only shape the training of a fresh agent
+TRAINING_OPTIONS = ("trials", "preset", *CHANNEL_PARAMS, *FLOAT_PARAMS, "param")
+#: the world's own options: kept out of a study that sets the world itself
+WORLD_FIELDS = ("kind", "sonar_mode", "controller")
+
+
+def experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: bool) -> None:
+    """What to run, how often and from which seeds (``defaults``: the command's own)."""
+    group = parser.add_argument_group("experiment (values given here override --config)")
+    if agent:
+        group.add_argument(
+            "--agent",
+            choices=AGENTS + BASELINES,
+            help=f"da, ae or bp; or a baseline: ppo, dqn, maskable-ppo, scripted (default {defaults['agent']})",
+        )
+    group.add_argument("--trials", type=positive, help=f"trials a run (default {defaults['trials']})")
+    group.add_argument("--runs", type=positive, help=f"independent runs (default {defaults['runs']})")
+    base = ExperimentConfig()
+    group.add_argument(
+        "--seed", type=seed, help=f"base seed; run r draws its seeds from (seed, r) (default {base.seed})"
+    )
+    group.add_argument("--block", type=positive, help=f"trials a summary block (default {base.block})")
+    group.add_argument(
+        "--seed-groups",
+        type=groups,
+        default=(0,),
+        metavar="N|LIST",
+        help="seed groups to run: N (groups 0..N-1), or groups and ranges like 1,2 or 3-3; group 0 is for "
+        "choosing parameters, the others are held out (default 1: group 0 alone)",
+    )
+    group.add_argument(
+        "--evaluation-episodes",
+        type=int,
+        help=f"greedy episodes on fresh fields after training, 0 for none (default {base.evaluation_episodes})",
+    )
+    group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
+
+
+def env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True, world: bool = True) -> None:
+    """The environment's options, generated from EnvConfig: all of them, or (``fields=False``) the world and
+    its size only; ``world=False`` leaves out the choice of world, ``noise=False`` the noise."""
+    skip = ({"noise"} if not noise else set()) | (set(WORLD_FIELDS) if not world else set())
+    if not fields:
+        skip |= {f.name for f in dataclasses.fields(EnvConfig)} - {"kind", "size", "n_mines"}
+    add_field_options(parser.add_argument_group("environment"), EnvConfig, skip, none_means="the environment's own")
+
+
+def agent_options(parser: argparse.ArgumentParser) -> None:
+    """The preset, the per-channel parameters, the TD and exploration rates, and --param for any other."""
+    params = parser.add_argument_group("agent parameters (TD-FALCON; --param for any other)")
+    params.add_argument("--preset", choices=list(PRESETS), help="a named parameter set (default: by agent and world)")
+    for name in CHANNEL_PARAMS:
+        params.add_argument(f"--{name}", type=triple, metavar="S,A,R", help=f"{name} per channel")
+    defaults = FalconParameters()
+    for name, text in FLOAT_PARAMS.items():
+        flag, value = f"--{name.replace('_', '-')}", getattr(defaults, name)
+        params.add_argument(flag, dest=name, type=float, help=f"{text} (default {value:g}, or the preset's)")
+    params.add_argument(
+        "--param",
+        type=param,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any agent parameter, e.g. verify_margin=0.25 or terminal='bootstrap' (repeatable)",
+    )
+
+
+def run_options(parser: argparse.ArgumentParser) -> None:
+    """Where results go and how the runs are executed."""
+    group = parser.add_argument_group("execution")
+    group.add_argument("--out", required=True, help="results folder (a rerun resumes where it stopped)")
+    group.add_argument("--workers", type=positive, default=1, help="local processes for the runs (default 1)")
+    group.add_argument("--dask", metavar="ADDRESS", help="run on a Dask scheduler (extra 'cluster')")
+    group.add_argument("--force", action="store_true", help="discard results of another configuration in --out")
+    group.add_argument("--quiet", action="store_true", help="no progress bars")
