@@ -3,8 +3,9 @@
 
 ``Kernel`` is a backend of ``TDFalcon`` as ``falcon_core.reference.Reference`` is: it works on
 the arrays that ``FusionART`` owns (bound again whenever the network's version moved without
-it) and reproduces the reference's arithmetic operation for operation (sums in NumPy's
-pairwise order, the same products in the same order), so both make the same decisions.
+it) and reproduces the reference's arithmetic operation for operation, except that it sums left to
+right where NumPy sums pairwise: the two make the same decisions and learn the same weights to
+rounding (the lockstep tests state the tolerance).
 Random draws go through the agent's ``numpy`` Generator; inputs not already in the kernel's
 form go to the agent's ``falcon_core.inputs.Inputs``, which converts them or raises.
 """
@@ -24,7 +25,6 @@ cnp.import_array()
 
 cdef enum:
     SLOTS = 4  # cached inputs per channel: current and next state, the constant inputs
-    PW_BLOCK = 128  # NumPy's pairwise-summation block
 
 cdef double TRACKING_STEP = 0.001  # match tracking: vigilance rises to the failed match + this
 cdef enum:  # falcon_core.fusion_art's marks of a node given from outside (rule_hold)
@@ -32,65 +32,27 @@ cdef enum:  # falcon_core.fusion_art's marks of a node given from outside (rule_
     RELEASED = 2  # no longer trusted
 
 
-# --------------------------------------------------------------------- NumPy's summation order
+# --------------------------------------------------------------------- sums
 cdef inline double _min(double a, double b) noexcept nogil:
     return a if a < b else b
 
 
-cdef double pairwise_sum(const double* a, Py_ssize_t n) noexcept nogil:
-    """Sum of a[0:n] in the order of NumPy's pairwise summation (eight accumulators a block)."""
-    cdef double r0, r1, r2, r3, r4, r5, r6, r7, res
-    cdef Py_ssize_t i, half
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[i]
-        return res
-    if n <= PW_BLOCK:
-        r0 = a[0]; r1 = a[1]; r2 = a[2]; r3 = a[3]
-        r4 = a[4]; r5 = a[5]; r6 = a[6]; r7 = a[7]
-        i = 8
-        while i < n - (n % 8):
-            r0 += a[i]; r1 += a[i + 1]; r2 += a[i + 2]; r3 += a[i + 3]
-            r4 += a[i + 4]; r5 += a[i + 5]; r6 += a[i + 6]; r7 += a[i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[i]
-            i += 1
-        return res
-    half = n // 2
-    half -= half % 8
-    return pairwise_sum(a, half) + pairwise_sum(a + half, n - half)
+cdef inline double row_sum(const double* a, Py_ssize_t n) noexcept nogil:
+    """Sum of a[0:n], left to right."""
+    cdef double res = 0.0
+    cdef Py_ssize_t i
+    for i in range(n):
+        res += a[i]
+    return res
 
 
-cdef double overlap(const double* x, const double* w, Py_ssize_t n) noexcept nogil:
-    """|x ^ w| = sum of min(x_i, w_i), in NumPy's pairwise order."""
-    cdef double r0, r1, r2, r3, r4, r5, r6, r7, res
-    cdef Py_ssize_t i, half
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += _min(w[i], x[i])
-        return res
-    if n <= PW_BLOCK:
-        r0 = _min(w[0], x[0]); r1 = _min(w[1], x[1]); r2 = _min(w[2], x[2]); r3 = _min(w[3], x[3])
-        r4 = _min(w[4], x[4]); r5 = _min(w[5], x[5]); r6 = _min(w[6], x[6]); r7 = _min(w[7], x[7])
-        i = 8
-        while i < n - (n % 8):
-            r0 += _min(w[i], x[i]); r1 += _min(w[i + 1], x[i + 1])
-            r2 += _min(w[i + 2], x[i + 2]); r3 += _min(w[i + 3], x[i + 3])
-            r4 += _min(w[i + 4], x[i + 4]); r5 += _min(w[i + 5], x[i + 5])
-            r6 += _min(w[i + 6], x[i + 6]); r7 += _min(w[i + 7], x[i + 7])
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += _min(w[i], x[i])
-            i += 1
-        return res
-    half = n // 2
-    half -= half % 8
-    return overlap(x, w, half) + overlap(x + half, w + half, n - half)
+cdef inline double overlap(const double* x, const double* w, Py_ssize_t n) noexcept nogil:
+    """|x ^ w| = sum of min(x_i, w_i), left to right."""
+    cdef double res = 0.0
+    cdef Py_ssize_t i
+    for i in range(n):
+        res += _min(w[i], x[i])
+    return res
 
 
 cdef inline double _box_centre(const double* row, int i, int dim) noexcept nogil:
@@ -211,7 +173,7 @@ cdef class _Cache:
         if self.used < SLOTS:
             self.used += 1
         memcpy(self.keys + s * self.dim, x, self.dim * sizeof(double))
-        self.norms[s] = pairwise_sum(x, self.dim)
+        self.norms[s] = row_sum(x, self.dim)
         row = self.overlaps + s * self.capacity
         for j in range(rows):
             row[j] = overlap(x, w + j * self.dim, self.dim)
@@ -775,13 +737,13 @@ cdef class Kernel:
     cdef void refresh(self, int j) noexcept:
         """Recompute node j's norms and inverse denominators and patch the caches."""
         cdef double norm
-        norm = pairwise_sum(self.w1 + j * self.d1, self.d1)
+        norm = row_sum(self.w1 + j * self.d1, self.d1)
         self.norm1[j] = norm
         self.inv1[j] = 1.0 / (self.alpha[0] + norm)
-        norm = pairwise_sum(self.w2 + j * self.d2, self.d2)
+        norm = row_sum(self.w2 + j * self.d2, self.d2)
         self.norm2[j] = norm
         self.inv2[j] = 1.0 / (self.alpha[1] + norm)
-        norm = pairwise_sum(self.w3 + 2 * j, 2)
+        norm = row_sum(self.w3 + 2 * j, 2)
         self.norm3[j] = norm
         self.inv3[j] = 1.0 / (self.alpha[2] + norm)
         self.cache1.patch(j, self.w1 + j * self.d1)
