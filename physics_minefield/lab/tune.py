@@ -126,6 +126,9 @@ def _number(text: str, value: str) -> float | int:
 
 
 def _literal(value: str) -> object:
+    """A choice as written: a number, true or false (any case, as --param reads them), or a string."""
+    if value.lower() in ("true", "false"):
+        return value.lower() == "true"
     try:
         return ast.literal_eval(value)
     except (ValueError, SyntaxError):

@@ -78,6 +78,7 @@ def test_a_study_refuses_to_continue_with_another_configuration(tmp_path):
         ("learning_rate=0.01:1:log", dict(low=0.01, high=1, log=True, choices=())),
         ("explore_lattice=3,5,7", dict(low=None, high=None, log=False, choices=(3, 5, 7))),
         ("bound=upper,both", dict(low=None, high=None, log=False, choices=("upper", "both"))),
+        ("lookup_containment=true,False", dict(low=None, high=None, log=False, choices=(True, False))),
     ],
 )
 def test_space_dimensions_parse(text, expected):
