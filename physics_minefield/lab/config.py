@@ -243,8 +243,8 @@ def world_values(env: EnvConfig) -> dict:
     With the steering action, random steering takes one of as many values as the world has sonar
     rays, so that what is explored is what the sensor measured (the library's ``explore_lattice``;
     the number comes from the world), and the two-sided bound of the Q update. With the five
-    moves, verification whose look-ups read only the boxes that contain the state. The grid
-    world keeps the library's default.
+    moves, containment 0.99 and verification (margin 0.4) whose look-ups read only the boxes that
+    contain the state. The grid world keeps the library's default.
     """
     if env.kind != "continuous":
         return {}
@@ -252,7 +252,7 @@ def world_values(env: EnvConfig) -> dict:
         from physics_minefield.sensors import SONAR_OFFSETS
 
         return {"explore_lattice": len(SONAR_OFFSETS), "bound": "both"}
-    return {"verify_margin": 0.25, "lookup_containment": True}
+    return {"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}
 
 
 def load_toml(path: str | Path, option: str = "--config") -> dict:

@@ -2,8 +2,8 @@
 
 The grid world runs exactly ``TDFalcon(13, n_actions=5)`` (a hand-written loop and the lab get the
 same agent); the continuous world's steering adds an exploration lattice of as many values as the
-world has sonar rays and the two-sided bound, and its five moves add verification through
-containing boxes.
+world has sonar rays and the two-sided bound, and its five moves add containment 0.99 and
+verification through containing boxes.
 """
 
 import pytest
@@ -30,10 +30,13 @@ def test_steering_adds_a_lattice_of_the_ray_directions_and_the_two_sided_bound()
 
 def test_the_five_moves_of_the_continuous_world_verify_through_containing_boxes():
     lab = resolved_params("da", {}, EnvConfig(kind="continuous", controller="moves"))
-    assert lab["preset"] == "robust" and lab["verify_margin"] == 0.25 and lab["lookup_containment"] is True
+    library = TDFalcon(13, n_actions=5).params.to_dict()
+    added = {"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}
+    assert lab == {"preset": "robust", **library, **added}
+    assert all(library[k] != v for k, v in added.items())
     config = ExperimentConfig(env=EnvConfig(kind="continuous", controller="moves"))
     agent = make_agent(config, 0, make_env(config))
-    assert agent.params.verify_margin == 0.25 and agent.params.lookup_containment
+    assert {k: getattr(agent.params, k) for k in added} == added
 
 
 @pytest.mark.parametrize("kind, controller", [("continuous", "moves"), ("continuous", None)])

@@ -34,7 +34,12 @@ ARMS = {
     "DA steering (default: the lattice of 5 + two-sided bound)": ("da", "steering", {}),
     "DA five moves, the robust preset alone": ("da", "moves", {"preset": "robust"}),
     "DA five moves + verification d=0.25": ("da", "moves", {"preset": "robust", "verify_margin": 0.25}),
-    "DA five moves (default: verification through containing boxes)": ("da", "moves", {}),
+    "DA five moves + verification d=0.25 through containing boxes": (
+        "da",
+        "moves",
+        {"preset": "robust", "verify_margin": 0.25, "lookup_containment": True},
+    ),
+    "DA five moves (default: containment 0.99, verification d=0.4 through containing boxes)": ("da", "moves", {}),
     "scripted rule steering (along the ray of its move)": ("scripted", "steering", {}),
     "scripted rule, five moves": ("scripted", "moves", {}),
 }
