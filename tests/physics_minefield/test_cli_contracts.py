@@ -193,3 +193,23 @@ def test_explain_tells_which_inserted_rules_are_still_held(tmp_path, capsys):
     report = (tmp_path / "e" / "rules.md").read_text()
     rows = [line for line in report.splitlines() if re.match(r"\| \d+ \| \d+ \| \w+ \| (held|released) \|", line)]
     assert len(rows) == 9 and [row.split(" | ")[3] == "held" for row in rows] == held.tolist()
+
+
+def test_every_tuner_setting_is_an_option_with_the_settings_default():
+    """The tune command's search options are generated from TuneSettings: each field, its default, --no-prune."""
+    import dataclasses
+
+    from physics_minefield.lab.cli import parser
+    from physics_minefield.lab.tune import TuneSettings
+
+    defaults = parser().parse_args(["tune", "--out", "x"])
+    fields = {f.name: f.default for f in dataclasses.fields(TuneSettings)}
+    assert {name: getattr(defaults, name) for name in fields} == fields
+    given = parser().parse_args(["tune", "--out", "x", "--no-prune", "--n-trials", "7", "--held-out-runs", "3"])
+    settings = TuneSettings(**{name: getattr(given, name) for name in fields})
+    assert (settings.prune, settings.n_trials, settings.held_out_runs, settings.study_name) == (
+        False,
+        7,
+        3,
+        "minefield-tune",
+    )
