@@ -12,7 +12,7 @@ from falcon_core.bp_q import BPParameters, BPQLearner
 from falcon_core.errors import ParameterError
 from falcon_core.exploration import EpsilonSchedule
 from falcon_core.fusion_art import Channel, FusionART
-from falcon_core.io import AgentFileError, load_archive
+from falcon_core.io import AgentFileError, read_agent
 from falcon_core.parameters import FalconParameters
 from falcon_core.presets import PRESETS
 from falcon_core.rules import Rule, load_rules
@@ -46,8 +46,11 @@ __all__ = [
 
 def load_agent(path: str | os.PathLike) -> TDFalcon | BPQLearner:
     """Load whichever agent a ``.npz`` file holds (TD-FALCON or the BP baseline)."""
-    header, arrays = load_archive(path)
     classes = {"TDFalcon": TDFalcon, "BPQLearner": BPQLearner}
-    if header.get("class") not in classes:
-        raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a TDFalcon or a BPQLearner")
-    return classes[header["class"]].from_archive(header, arrays)
+
+    def build(header: dict, arrays: dict) -> TDFalcon | BPQLearner:
+        if header.get("class") not in classes:
+            raise AgentFileError(f"it holds a {header.get('class')!r}, expected a TDFalcon or a BPQLearner")
+        return classes[header["class"]].from_archive(header, arrays)
+
+    return read_agent(path, build)

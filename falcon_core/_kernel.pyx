@@ -110,7 +110,7 @@ cdef bint load_unit_vector(object value, double* out, Py_ssize_t n):
 
 
 cdef bint load_mask(object mask, double* out, Py_ssize_t n):
-    """Copy a mask of ``n`` booleans or int8/uint8 0/1 values (None: all valid) into ``out`` as 0/1; False
+    """Copy a mask of ``n`` booleans or int8/uint8 0/1 values (None: all valid) into ``out``; False
     unless one is valid."""
     cdef cnp.ndarray array
     cdef char* m
@@ -129,8 +129,10 @@ cdef bint load_mask(object mask, double* out, Py_ssize_t n):
         return False
     m = <char*> cnp.PyArray_DATA(array)
     for a in range(n):
-        out[a] = 1.0 if m[a] else 0.0
-        count += m[a] != 0
+        if m[a] != 0 and m[a] != 1:  # [0, 2, 1, 0, 0] is no mask: the checker names it
+            return False
+        out[a] = m[a]
+        count += m[a]
     return count > 0
 
 

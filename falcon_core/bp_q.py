@@ -10,9 +10,10 @@ import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.backends import new_kernel, resolve_backend
-from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector, fail
+from falcon_core.errors import ParameterError, check_int, check_memory, check_range, check_unit_vector, fail
 from falcon_core.fusion_art import _unit_values
-from falcon_core.io import load_archive, save_archive
+from falcon_core.inputs import check_flag
+from falcon_core.io import read_agent, save_archive, stored_array
 
 
 @dataclass(frozen=True)
@@ -62,9 +63,10 @@ class BPQLearner(DiscreteAgent):
             raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
         self.params = BPParameters(**parameters)  # type: ignore[arg-type]
         p = self.params
+        inputs = self.state_dim + self.n_actions
+        check_memory("state_dim", self.state_dim, 8 * 4 * (inputs + 1) * p.hidden)  # weights, momentum, gradients
         self._init_agent(seed, p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         self.last_decision = Decision(None, None, False)
-        inputs = self.state_dim + self.n_actions
         r = p.init_range
         self.w1 = self.rng.uniform(-r, r, (inputs + 1, p.hidden))  # last row: bias
         self.w2 = self.rng.uniform(-r, r, p.hidden + 1)
@@ -130,9 +132,13 @@ class BPQLearner(DiscreteAgent):
         A truncated step (a time limit) is learned as terminal, as the paper's baseline does.
         """
         p = self.params
-        done = bool(terminated) or bool(truncated)
+        done = check_flag("terminated", terminated) or check_flag("truncated", truncated)
         action = self._checked_action(action)
+        if isinstance(reward, (str, bytes, bool, np.bool_)):
+            raise fail("reward", reward, "a finite number")
         reward = float(reward)
+        if done:  # not read at a terminal step, but still the caller's next observation: a wrong one is a bug
+            self._state(next_state, "next_state")
         if self._kernel is not None:
             target = self._kernel.learn(state, action, reward, next_state, bool(done), next_mask)
             if target != target:  # not in the kernel's form: check (raising if invalid) and convert
@@ -190,11 +196,11 @@ class BPQLearner(DiscreteAgent):
         return out, hidden
 
     def _state(self, state: object, name: str) -> np.ndarray:
-        s = state if isinstance(state, np.ndarray) else np.asarray(state, dtype=np.float64)
-        values = s.tolist() if s.ndim == 1 else None
-        if values is None or len(values) != self.state_dim or not _unit_values(values):
-            s = check_unit_vector(name, state, self.state_dim)
-        return s
+        if isinstance(state, np.ndarray) and state.ndim == 1 and state.dtype.kind == "f":
+            values = state.tolist()
+            if len(values) == self.state_dim and _unit_values(values):
+                return state
+        return check_unit_vector(name, state, self.state_dim)
 
     def _checked_action(self, action: object) -> int:
         if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
@@ -230,7 +236,7 @@ class BPQLearner(DiscreteAgent):
     @classmethod
     def load(cls, path: str | os.PathLike) -> BPQLearner:
         """Load a learner saved by ``save``."""
-        return cls.from_archive(*load_archive(path, "BPQLearner"))
+        return read_agent(path, cls.from_archive, "BPQLearner")
 
     @classmethod
     def from_archive(cls, header: dict, arrays: dict[str, np.ndarray]) -> BPQLearner:
@@ -239,10 +245,11 @@ class BPQLearner(DiscreteAgent):
         if "terminal_value" in params:  # written by version 0.1
             params["terminal"] = "absorbing" if params.pop("terminal_value") == "zero" else "bootstrap"
         agent = cls(header["state_dim"], header["n_actions"], seed=header["seed"], **params)
-        agent.w1, agent.w2 = arrays["w1"].copy(), arrays["w2"].copy()
-        agent._dw1, agent._dw2 = arrays["dw1"].copy(), arrays["dw2"].copy()
+        shapes = {"w1": agent.w1.shape, "w2": agent.w2.shape, "dw1": agent.w1.shape, "dw2": agent.w2.shape}
+        stored = {name: stored_array(arrays, name, "f", shape).astype(np.float64) for name, shape in shapes.items()}
+        agent.w1, agent.w2, agent._dw1, agent._dw2 = (stored[name] for name in shapes)
         agent._bind()
         agent.rng.bit_generator.state = header["rng_state"]
-        agent.exploration.trial = int(header["trial"])
+        agent.exploration.trial = check_int("trial", header["trial"], 0)
         agent.context = dict(header.get("context") or {})
         return agent

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,6 +31,8 @@ def check_range(
     left = "(" if low_open else "["
     right = ")" if high_open else "]"
     allowed = f"a number in {left}{'-inf' if low is None else low}, {'inf' if high is None else high}{right}"
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise fail(name, value, allowed)  # True is not 1.0 and "0.5" is not 0.5: the caller's input is wrong
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -62,10 +65,14 @@ def check_choice(name: str, value: object, choices: Sequence[object]) -> object:
 
 def check_unit_vector(name: str, value: object, length: int) -> np.ndarray:
     """Return ``value`` as a float64 array of ``length`` entries in [0, 1], else raise."""
+    allowed = f"a sequence of {length} numbers in [0, 1]"
     try:
-        array = np.asarray(value, dtype=np.float64)
+        array = np.asarray(value)
     except (TypeError, ValueError):
-        raise fail(name, value, f"a sequence of {length} numbers in [0, 1]") from None
+        raise fail(name, value, allowed) from None
+    if array.dtype.kind not in "biuf":  # complex, strings, objects: never silently cast to a real number
+        raise fail(name, value, allowed)
+    array = array.astype(np.float64, copy=False)
     if array.shape != (length,):
         raise ParameterError(f"{name} has shape {array.shape}, expected ({length},): {length} numbers in [0, 1]")
     if not np.all(np.isfinite(array)):
@@ -76,3 +83,17 @@ def check_unit_vector(name: str, value: object, length: int) -> np.ndarray:
             f"expected numbers in [0, 1]; scale the input first"
         )
     return array
+
+
+def check_memory(name: str, value: object, nbytes: int) -> None:
+    """Refuse a size whose arrays would not fit in this machine's memory, before any is allocated (a
+    NumPy allocation of more than the memory is not refused by the system: the process is killed)."""
+    try:
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return  # a system that does not tell: nothing to compare with
+    if nbytes > total:
+        raise ParameterError(
+            f"{name}={value!r} is not allowed: its arrays would take {nbytes / 2**30:.1f} GiB, more than this "
+            f"machine's {total / 2**30:.1f} GiB of memory"
+        )

@@ -15,11 +15,12 @@ import numpy as np
 
 from falcon_core.activation_cache import ActivationCache
 from falcon_core.coding import resolve_indices
-from falcon_core.errors import ParameterError, check_int, check_range, check_unit_vector
+from falcon_core.errors import ParameterError, check_int, check_memory, check_range, check_unit_vector
 
 HELD, RELEASED = 1, 2  # the marks of a node given from outside (0: a node of the network's own)
 MATCH_TRACKING_STEP = 0.001  # how far above the failed node's state match the vigilance is raised
 _CACHE_SLOTS = 4  # cached inputs per channel: current and next state, constant query inputs
+_MIN_CAPACITY = 64  # rows a new network allocates per channel
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class Channel:
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, 1)
+        check_memory("dim", self.dim, 8 * 2 * self.dim * (_MIN_CAPACITY + _CACHE_SLOTS))  # weights and caches
         check_range("alpha", self.alpha, 0.0, low_open=True)
         check_range("beta", self.beta, 0.0, 1.0)
         check_range("gamma", self.gamma, 0.0)
@@ -97,7 +99,7 @@ class FusionART:
         self,
         channels: Sequence[Channel],
         perfect_mismatch: bool = False,
-        capacity: int = 64,
+        capacity: int = _MIN_CAPACITY,
     ) -> None:
         if not channels:
             raise ParameterError("channels=[] is not allowed: expected at least one Channel")
@@ -214,7 +216,7 @@ class FusionART:
     def code(self, k: int, x: object, name: str = "input") -> np.ndarray:
         """Validate the raw input of channel ``k`` and return it complement-coded as configured."""
         channel = self.channels[k]
-        values = x.tolist() if isinstance(x, np.ndarray) and x.ndim == 1 else None
+        values = x.tolist() if isinstance(x, np.ndarray) and x.ndim == 1 and x.dtype.kind == "f" else None
         if values is None or len(values) != channel.dim or not _unit_values(values):
             values = check_unit_vector(name, x, channel.dim).tolist()
         return self.complement_code(k, values)

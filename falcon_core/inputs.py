@@ -19,6 +19,8 @@ def check_mask(mask: object, n_actions: int, name: str) -> np.ndarray:
     valid = mask if isinstance(mask, np.ndarray) and mask.dtype == bool else np.asarray(mask)
     if valid.shape != (n_actions,) or valid.dtype.kind not in "biu":
         raise fail(name, mask, f"{n_actions} booleans, one per action")
+    if valid.dtype.kind != "b" and not np.all((valid == 0) | (valid == 1)):
+        raise fail(name, mask, f"{n_actions} booleans (or 0/1 values), one per action")
     if not valid.any():
         raise ParameterError(f"{name} marks no action as valid: at least one action must be allowed")
     return np.ascontiguousarray(valid, dtype=bool)
@@ -27,12 +29,34 @@ def check_mask(mask: object, n_actions: int, name: str) -> np.ndarray:
 def check_reward(reward: object) -> float:
     """The reward as a float in [0, 1], or the error: the bounded Q rule learns values in [0, 1] only."""
     try:
-        value = float(reward)  # type: ignore[arg-type]
+        value = float("nan") if isinstance(reward, (str, bytes, bool, np.bool_)) else float(reward)  # type: ignore
     except (TypeError, ValueError):
         value = float("nan")
     if not 0.0 <= value <= 1.0:
         raise fail("reward", reward, "a number in [0, 1] (TD-FALCON's Q values and rewards lie in [0, 1])")
     return value
+
+
+def check_flag(name: str, value: object) -> bool:
+    """Gymnasium's ``terminated`` or ``truncated`` as a bool: True, False, NumPy's booleans or 0/1, nothing else
+    (a string such as "no" would otherwise read as True, and None as False)."""
+    if value is True or value is False:
+        return value
+    if isinstance(value, np.bool_) or (isinstance(value, (int, np.integer)) and value in (0, 1)):
+        return bool(value)
+    raise fail(name, value, "True or False")
+
+
+def check_no_exclusion(name: str, mask: object) -> None:
+    """Refuse a mask that excludes an action where none can be excluded (continuous actions): one whose
+    entries are not all valid. An all-valid mask (the environment's moves, every one allowed) says nothing."""
+    try:
+        allowed = np.asarray(mask)
+        every = allowed.dtype.kind in "biu" and bool(np.all(allowed == 1))
+    except (TypeError, ValueError):
+        every = False
+    if not every:
+        raise fail(name, mask, "None or every entry valid: a continuous agent cannot exclude actions")
 
 
 class Inputs:

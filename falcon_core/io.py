@@ -120,3 +120,44 @@ def load_archive(path: str | os.PathLike, expected_class: str | None = None) -> 
     if expected_class is not None and header.get("class") != expected_class:
         raise AgentFileError(f"{path}: holds a {header.get('class')!r}, expected a {expected_class!r}")
     return header, arrays
+
+
+def stored_array(
+    arrays: dict[str, np.ndarray],
+    name: str,
+    kind: str,
+    shape: tuple[int | None, ...],
+    low: float | None = None,
+    high: float | None = None,
+) -> np.ndarray:
+    """The array ``name`` of an archive, checked as the agent that saved it would have written it: its kind
+    ("f" real, "i" integer), its shape (None: any length) and its bounds; a damaged one raises AgentFileError."""
+    if name not in arrays:
+        raise AgentFileError(f"the array {name!r} is missing")
+    array = arrays[name]
+    kinds = "fiu" if kind == "f" else "iu"
+    if array.dtype.kind not in kinds or array.ndim != len(shape):
+        raise AgentFileError(f"the array {name!r} holds {array.dtype} values of {array.ndim} dimensions")
+    if any(want is not None and got != want for got, want in zip(array.shape, shape)):
+        expected = ", ".join("any" if want is None else str(want) for want in shape)
+        raise AgentFileError(f"the array {name!r} has shape {array.shape}, expected ({expected})")
+    if array.size and kind == "f" and not np.all(np.isfinite(array)):
+        raise AgentFileError(f"the array {name!r} holds NaN or infinite values")
+    if array.size and ((low is not None and array.min() < low) or (high is not None and array.max() > high)):
+        raise AgentFileError(f"the array {name!r} has values outside [{low}, {high}]")
+    return array
+
+
+def read_agent(
+    path: str | os.PathLike, build: Callable[[dict, dict[str, np.ndarray]], object], expected_class: str | None = None
+) -> object:
+    """The agent ``build(header, arrays)`` makes of the archive at ``path``; anything in the file that the
+    agent refuses (a missing field, a bad value, arrays out of shape or range) is an AgentFileError naming it."""
+    header, arrays = load_archive(path, expected_class)
+    try:
+        return build(header, arrays)
+    except AgentFileError as error:
+        raise AgentFileError(f"{path}: a damaged agent archive: {error}") from None
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as error:
+        what = f"the header lacks {error}" if isinstance(error, KeyError) else f"{type(error).__name__}: {error}"
+        raise AgentFileError(f"{path}: a damaged agent archive: {what}") from None

@@ -10,6 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from falcon_core.coding import index_tuple
 from falcon_core.errors import ParameterError, check_choice, check_int, check_range
 
 TERMINALS = ("direct", "bootstrap", "absorbing")
@@ -115,12 +116,7 @@ class FalconParameters:
             high = check_range("q_window[high]", window[1], 0.0, 1.0)
             set_(self, "q_window", (low, high))
         if not isinstance(self.complement_state, str) and self.complement_state is not None:
-            try:
-                set_(self, "complement_state", tuple(int(i) for i in self.complement_state))
-            except (TypeError, ValueError):
-                raise ParameterError(
-                    f"complement_state={self.complement_state!r} is not allowed: expected 'all', 'none' or indices"
-                ) from None
+            set_(self, "complement_state", index_tuple("complement_state", self.complement_state))
 
     @classmethod
     def build(cls, preset: dict, overrides: dict) -> FalconParameters:

@@ -18,14 +18,15 @@ from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.backends import falcon_backend, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int
 from falcon_core.fusion_art import Channel, FusionART
-from falcon_core.inputs import Inputs
-from falcon_core.io import load_archive, save_archive
+from falcon_core.inputs import Inputs, check_flag, check_no_exclusion
+from falcon_core.io import AgentFileError, read_agent, save_archive, stored_array
 from falcon_core.parameters import FalconParameters, upgrade_parameters
 from falcon_core.presets import default_preset, preset_values
 from falcon_core.rules import Rule, node_rules, rule_fates, rules_weights
 
 STATE, ACTION, REWARD = 0, 1, 2
 ENUMERATIONS = ("shared", "literal")
+MARKS = ("wins", "held", "released", "inserted_nodes")  # the per-node arrays of an archive beside the weights
 
 
 class TDFalcon(DiscreteAgent):
@@ -118,8 +119,12 @@ class TDFalcon(DiscreteAgent):
     def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
         """Choose an action for ``state``: random with probability epsilon if ``explore``, else greedy.
 
-        ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited.
+        ``mask`` (discrete actions) marks the valid actions; only those are explored or exploited. A
+        continuous agent cannot exclude actions: it takes None or a mask that marks every entry valid (an
+        environment's mask of its discrete moves, all allowed), and refuses one that excludes any.
         """
+        if self.continuous and mask is not None:
+            check_no_exclusion("mask", mask)
         return self._backend.act(state, mask, explore)
 
     def learn(
@@ -142,9 +147,13 @@ class TDFalcon(DiscreteAgent):
         time-out, a failure), and an ordinary TD step from ``next_state`` and ``next_mask`` under
         ``timeout="bootstrap"``. SARSA needs ``next_action``.
         """
-        done = bool(terminated) or (bool(truncated) and self._timeout_ends)
+        done = check_flag("terminated", terminated) or (check_flag("truncated", truncated) and self._timeout_ends)
         if self._sarsa and next_action is None and not done:
             raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
+        if done:  # not read at a terminal step, but still the caller's next observation: a wrong one is a bug
+            self.inputs.state(next_state, "next_state")
+        if self.continuous and next_mask is not None:
+            check_no_exclusion("next_mask", next_mask)
         return self._backend.learn(state, action, reward, next_state, done, next_mask, next_action)
 
     def q_value(self, state: object, action: object) -> float:
@@ -234,7 +243,7 @@ class TDFalcon(DiscreteAgent):
     @classmethod
     def load(cls, path: str | os.PathLike) -> TDFalcon:
         """Load an agent saved by ``save``; it makes exactly the decisions the saved one would."""
-        return cls.from_archive(*load_archive(path, "TDFalcon"))
+        return read_agent(path, cls.from_archive, "TDFalcon")
 
     @classmethod
     def from_archive(cls, header: dict, arrays: dict[str, np.ndarray]) -> TDFalcon:
@@ -249,12 +258,23 @@ class TDFalcon(DiscreteAgent):
             preset=header["preset"],
             **params,
         )
-        agent.art.set_weights([arrays[f"w{k}"] for k in range(3)], wins=arrays.get("wins"))  # 0.1 kept no counts
-        agent.art.hold(arrays.get("held", np.zeros(0, dtype=np.int64)))  # kept since version 0.3
-        agent.art.release(arrays.get("released", np.zeros(0, dtype=np.int64)))
-        inserted = arrays.get("inserted_nodes", np.zeros(0, dtype=np.int64))  # kept since version 0.3
-        agent._inserted = {int(n): [arrays[f"inserted_w{k}"][i] for k in range(3)] for i, n in enumerate(inserted)}
+        widths = [channel.field_dim for channel in agent.art.channels]
+        weights = [stored_array(arrays, f"w{k}", "f", (None, widths[k]), 0.0, 1.0) for k in range(3)]
+        rows = {w.shape[0] for w in weights}
+        if len(rows) != 1 or min(rows) < 1:
+            raise AgentFileError(f"the weight arrays have {sorted(rows)} rows, expected one count >= 1 for all three")
+        n = rows.pop() - 1
+        empty = {"wins": np.zeros(n, dtype=np.int64)}  # 0.1 kept no counts; the rest is kept since version 0.3
+        marks = {name: arrays.get(name, empty.get(name, np.zeros(0, dtype=np.int64))) for name in MARKS}
+        wins = stored_array(marks, "wins", "i", (n,), 0)
+        held, released, inserted = (stored_array(marks, name, "i", (None,), 0, n - 1) for name in MARKS[1:])
+        agent.art.set_weights(weights, wins=wins)
+        agent.art.hold(held)
+        agent.art.release(released)
+        given = {f"inserted_w{k}": arrays.get(f"inserted_w{k}", np.zeros((0, widths[k]))) for k in range(3)}
+        rows_in = [stored_array(given, f"inserted_w{k}", "f", (inserted.size, widths[k]), 0.0, 1.0) for k in range(3)]
+        agent._inserted = {int(node): [rows_in[k][i] for k in range(3)] for i, node in enumerate(inserted)}
         agent.rng.bit_generator.state = header["rng_state"]
-        agent.exploration.trial = int(header["trial"])
+        agent.exploration.trial = check_int("trial", header["trial"], 0)
         agent.context = dict(header.get("context") or {})
         return agent

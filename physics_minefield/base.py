@@ -6,7 +6,7 @@ valid-move mask, its pose in info) rather than copying the loop.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -20,6 +20,21 @@ from physics_minefield.world import MINE, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
 DEFAULT_MAX_STEPS = 30  # decisions before a time-out, as in the paper
+
+
+RESET_OPTIONS = ("layout",)  # what ``reset(options=...)`` takes
+
+
+def check_options(options: object) -> Mapping:
+    """``reset``'s options as a mapping of known keys (None: none); a misspelt key is refused, never ignored."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise MinefieldError(f"options={options!r} is not allowed: expected None or a dict such as {{'layout': ...}}")
+    unknown = sorted(str(key) for key in options if key not in RESET_OPTIONS)
+    if unknown:
+        raise MinefieldError(f"options has unknown key {unknown[0]!r}: expected {', '.join(RESET_OPTIONS)}")
+    return options
 
 
 class MinefieldBase(gym.Env):
@@ -78,7 +93,7 @@ class MinefieldBase(gym.Env):
         super().reset(seed=seed)
         if seed is not None or self.noise_random is None:
             self.noise_random = np.random.Generator(np.random.PCG64(self.np_random.bit_generator.seed_seq.spawn(1)[0]))
-        options = options or {}
+        options = check_options(options)
         if "layout" in options:
             self.layout = layout_from_options(options["layout"], self.size)
         else:

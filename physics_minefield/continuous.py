@@ -117,7 +117,14 @@ class MinefieldContinuousEnv(MinefieldBase):
         self.controller = check("controller", controller, OneOf(("steering", "moves")))
         self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
+        if not isinstance(speed_control, (bool, np.bool_)):
+            raise MinefieldError(f"speed_control={speed_control!r} is not allowed: expected True or False")
         self.speed_control = bool(speed_control)
+        if self.speed_control and self.controller == "moves":
+            raise MinefieldError(
+                "speed_control=True is not allowed with controller='moves': the five moves have no speed "
+                "action; use controller='steering'"
+            )
         self.decision_seconds = float(check("decision_seconds", decision_seconds, Real(0.0, 10.0, low_open=True)))
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.decision_seconds}  # one frame a decision, real time
         self.substeps = check("substeps", substeps, Integer(1, 1000))
@@ -173,9 +180,10 @@ class MinefieldContinuousEnv(MinefieldBase):
             turn = (move - 2) * math.pi / 4
             octant = round((self.angle + turn) / (math.pi / 4))
             return turn, self.speed, math.sqrt(2.0) if octant % 2 else 1.0
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        a = np.asarray(action)
+        a = a.astype(np.float64).reshape(-1) if a.dtype.kind in "iuf" else np.zeros(0)  # "0.5" is no action
         if a.shape != self.action_space.shape or not np.all(np.isfinite(a)) or np.any(np.abs(a) > 1.0):
-            raise ValueError(
+            raise MinefieldError(
                 f"action={action!r} is not allowed: expected {self.action_space.shape[0]} values in [-1, 1] "
                 "(scale or clip the policy's output to the action space)"
             )

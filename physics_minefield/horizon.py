@@ -8,6 +8,8 @@ step itself, with ``outcome="timeout"``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 from gymnasium.utils import RecordConstructorArgs
 
@@ -24,3 +26,8 @@ class OneHorizon(gym.Wrapper, RecordConstructorArgs):
                 env.unwrapped.adopt_time_limit(inner._max_episode_steps)
                 break
             inner = inner.env
+        else:
+            # no TimeLimit: the spec still states the horizon, for wrappers that read it there (TimeAwareObservation)
+            spec = env.unwrapped.spec
+            if spec is not None and spec.max_episode_steps is None:
+                env.unwrapped.spec = dataclasses.replace(spec, max_episode_steps=env.unwrapped.max_steps)

@@ -6,6 +6,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from physics_minefield.errors import MinefieldError
 from physics_minefield.layout import HEADING_STEPS
 
 
@@ -27,7 +28,7 @@ def discrete_action(action: object, n: int) -> int:
     if isinstance(action, np.ndarray) and action.ndim == 0 and action.dtype.kind in "iu":
         action = action.item()
     if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < n:
-        raise ValueError(
+        raise MinefieldError(
             f"action={action!r} is not allowed: expected an integer in [0, {n - 1}] "
             "(a Python int, a NumPy integer or a 0-d integer array)"
         )

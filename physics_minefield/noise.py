@@ -47,6 +47,8 @@ class NoiseModel:
 
 def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
     """Parse ``"name=value,..."`` into noise models, refusing unknown names and bad levels."""
+    if not isinstance(spec, str):
+        raise MinefieldError(f"noise={spec!r} is not allowed: expected a string such as 'sonar_gauss=0.5' ('': none)")
     models = []
     for part in filter(None, (p.strip() for p in spec.split(","))):
         name, sep, value = part.partition("=")
