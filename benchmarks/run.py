@@ -1,7 +1,7 @@
 """Speed and memory of the package, measured side by side in one process; prints a table, writes JSON.
 
     python benchmarks/run.py                # everything but the large task (a few minutes)
-    python benchmarks/run.py --quick        # smaller samples, no 3000-trial runs
+    python benchmarks/run.py --quick        # smaller samples, no 3000-trial runs (into benchmarks/quick/)
     python benchmarks/run.py --large        # add the 64 x 64 field with 150 mines
 
 Medians of many calls; machines here are shared and noisy, so compare ratios within one run.
@@ -334,8 +334,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller samples and no 3000-trial runs")
     parser.add_argument("--large", action="store_true", help="also the 64 x 64 field with 150 mines")
-    parser.add_argument("--out", default="benchmarks/results.json")
+    parser.add_argument(
+        "--out",
+        help="the JSON file written, growth.png beside it (default benchmarks/results.json; with --quick "
+        "benchmarks/quick/results.json, so that a quick run never overwrites the committed figures)",
+    )
     args = parser.parse_args()
+    if args.out is None:
+        args.out = "benchmarks/quick/results.json" if args.quick else "benchmarks/results.json"
     repeats = 300 if args.quick else 1000
     data = transitions(2000)
     result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick}

@@ -41,4 +41,10 @@ def main(arguments: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    usage = f"usage: python {sys.argv[0]} AGENT_KWARGS SEEDS TRIALS, for example\n{__doc__.splitlines()[2]}"
+    if len(sys.argv) != 4:
+        sys.exit(usage)
+    try:
+        main(sys.argv[1:])
+    except (SyntaxError, ValueError, AttributeError) as error:  # a malformed argument: say which, then how
+        sys.exit(f"{type(error).__name__}: {error}\n{usage}")

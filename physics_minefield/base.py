@@ -61,6 +61,11 @@ class MinefieldBase(gym.Env):
         self.reward_scheme = check("reward_scheme", reward_scheme, OneOf(("delayed", "immediate")))
         self.noise = parse_noise(noise)
         self.sonar_filter = check("sonar_filter", sonar_filter, Integer(1, 100))
+        if self.sonar_filter > 1 and not any(model.name.startswith("sonar_") for model in self.noise):
+            raise MinefieldError(
+                f"sonar_filter={sonar_filter} has no effect without sonar noise: it averages noisy readings; "
+                "give noise='sonar_gauss=...' (or another sonar model), or leave sonar_filter at 1"
+            )
         self._ray_filter = RayFilter(self.sonar_filter)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise MinefieldError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from render.errors import RenderError
-from render.scene import Scene
+from render.scene import Scene, frame_size_problem
 
 # RGB colours of the frame
 BACKGROUND = (244, 241, 232)
@@ -23,10 +23,18 @@ TRUE_RAY = (150, 150, 150)  # the physical ray under a noisy sensor
 HUD_BACKGROUND = (30, 30, 36)
 HUD_TEXT = (240, 240, 240)
 OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
+#: what a frame shows, in words (for a page that shows the frames)
+LEGEND = (
+    "The learning curve: the mean success rate per block of trials over the runs, with its 95% band.",
+    "A video frame: the field's cells on a light grid, mines as dark discs, the target as a green disc, the vehicle "
+    "as a blue disc with its heading as a line and its path as a light blue trail.",
+    "Sonar rays run from the vehicle to what they hit, coloured from green (far) to red (touching); under sensor "
+    "noise the true ray is thin and grey and the reading is drawn in colour with a dot where it puts the obstacle.",
+    "The band on top names the episode and the step; an episode ends on a card with its outcome: SUCCESS in green, "
+    "MINE in red, TIMEOUT in amber.",
+)
 _SHIFT = 4  # fractional bits of OpenCV's sub-pixel coordinates
 _ONE = 1 << _SHIFT
-
-MIN_FRAME, MAX_FRAME = 64, 4096  # pixels a side of one episode's frame
 
 
 class Geometry:
@@ -88,10 +96,9 @@ def _static_layer(cells: int, mines: tuple, mine_radius: float, target: tuple, s
 
 def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
     """Draw ``scene`` into a new ``(size, size, 3)`` RGB ``uint8`` frame."""
-    if not isinstance(size, int) or not MIN_FRAME <= size <= MAX_FRAME or size % 2:
-        raise RenderError(
-            f"size={size!r} is not allowed: expected an even number of pixels in [{MIN_FRAME}, {MAX_FRAME}]"
-        )
+    problem = frame_size_problem(size)
+    if problem:
+        raise RenderError(f"size={problem}")
     g = Geometry(scene.size, size)
     frame = _static_layer(scene.size, tuple(scene.mines), scene.mine_radius, scene.target, size).copy()
     if len(scene.trail) > 1:

@@ -87,11 +87,13 @@ def plot_ranges(
     axes.set_xlabel(xlabel)
     axes.set_ylabel(ylabel)
     if percent:
-        axes.set_ylim(0, 100)
+        axes.set_ylim(-3, 103)  # room for a marker at 0 or 100%: it is drawn whole, not cut by the frame
+        axes.set_yticks(range(0, 101, 20))
     if title:
-        axes.set_title(title)
+        axes.set_title(title, fontsize=10)
     axes.grid(alpha=0.3)
-    axes.legend(frameon=False)
+    # outside the axes, below them: the legend never covers a line, wherever the lines run
+    axes.legend(frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=min(4, len(series)))
     figure.tight_layout()
     _save(figure, path)
 

@@ -10,6 +10,14 @@ import math
 from dataclasses import dataclass, replace
 
 Point = tuple[float, float]
+MIN_FRAME, MAX_FRAME = 64, 4096  # pixels a side of one episode's frame (an even number)
+
+
+def frame_size_problem(size: object) -> str | None:
+    """What is wrong with ``size`` as pixels a side of a frame (None: nothing), in the words of an error."""
+    if isinstance(size, bool) or not isinstance(size, int) or not MIN_FRAME <= size <= MAX_FRAME or size % 2:
+        return f"{size!r} is not allowed: expected an even number of pixels in [{MIN_FRAME}, {MAX_FRAME}]"
+    return None
 
 
 @dataclass(frozen=True)
@@ -46,9 +54,12 @@ class Scene:
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     """The scene a fraction ``t`` (0 to 1) of the way from ``a`` to ``b``.
 
-    The vehicle and its heading move. The rays stay attached to the moving vehicle: each keeps
-    its angle to the heading, and its length is blended between what ``a`` and ``b`` sensed;
-    its reading (its colour) stays the one the decision was based on. At ``t`` = 1, ``b`` whole.
+    The vehicle and its heading move. The rays stay attached to the moving vehicle, each at its
+    angle to the heading, and are cast again from the pose in between: a ray ends at the first
+    wall or mine it meets there, so it never crosses one, and a ray that met nothing within the
+    sensor's range at a decision keeps that range (a ray that met nothing at either decision
+    blends the two lengths). Its reading (its colour) stays the one the decision was based on,
+    and so does where a noisy reading put the obstacle. At ``t`` = 1, ``b`` whole.
     """
     if t >= 1.0:
         return b
@@ -58,20 +69,67 @@ def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     rays = []
     for index, ray in enumerate(a.rays):
         after = b.rays[index] if index < len(b.rays) else None
-        dx, dy = ray.end[0] - ray.start[0], ray.end[1] - ray.start[1]
-        angle = heading + (math.atan2(dy, dx) - a.heading)
-        end = _attached(vehicle, angle, ray.start, ray.end, None if after is None else (after.start, after.end), t)
+        angle = heading + (_angle(ray.start, ray.end) - a.heading)
+        end = _polar(vehicle, angle, _length(a, ray, None if after is None else (b, after), vehicle, angle, t))
         sensed = None
         if ray.sensed is not None:
             later = None if after is None or after.sensed is None else (after.start, after.sensed)
-            sensed = _attached(vehicle, angle, ray.start, ray.sensed, later, t)
+            sensed = _polar(vehicle, angle, _blend(ray.start, ray.sensed, later, t))
         rays.append(Ray(vehicle, end, ray.reading, sensed))
     return replace(a, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)
 
 
-def _attached(origin: Point, angle: float, start: Point, end: Point, later: tuple | None, t: float) -> Point:
-    """The end of a ray drawn from ``origin`` at ``angle``, its length blended toward the ``later`` ray's."""
-    length = math.hypot(end[0] - start[0], end[1] - start[1])
-    if later is not None:
-        length += (math.hypot(later[1][0] - later[0][0], later[1][1] - later[0][1]) - length) * t
+def cast(scene: Scene, origin: Point, angle: float) -> float:
+    """How far a ray from ``origin`` at ``angle`` runs before it meets a wall of the field or a mine."""
+    dx, dy = math.cos(angle), math.sin(angle)
+    low, high = -0.5, scene.size - 0.5
+    reach = math.inf
+    for position, step in ((origin[0], dx), (origin[1], dy)):
+        if step:
+            reach = min(reach, ((high if step > 0 else low) - position) / step)
+    reach = max(reach, 0.0)
+    radius2 = scene.mine_radius**2
+    for mx, my in scene.mines:
+        fx, fy = origin[0] - mx, origin[1] - my
+        along = fx * dx + fy * dy
+        gap = fx * fx + fy * fy - radius2
+        if gap <= 0.0:
+            return 0.0  # inside a mine
+        disc = along * along - gap
+        if along < 0.0 and disc >= 0.0:
+            reach = min(reach, -along - math.sqrt(disc))
+    return reach
+
+
+def _length(a: Scene, ray: Ray, later: tuple[Scene, Ray] | None, origin: Point, angle: float, t: float) -> float:
+    """The length of a ray cast from the pose in between, capped by the range its decisions showed."""
+    reach = cast(a, origin, angle)
+    seen = [(a, ray)] + ([later] if later is not None else [])
+    unhit = [
+        _distance(r.start, r.end)
+        for s, r in seen
+        if cast(s, r.start, _angle(r.start, r.end)) > _distance(r.start, r.end) + 1e-6
+    ]
+    if len(unhit) == len(seen):  # nothing met at either decision: the range, as the sensor reported it
+        return min(reach, _blend(ray.start, ray.end, None if later is None else (later[1].start, later[1].end), t))
+    return min([reach, *unhit])
+
+
+def _angle(start: Point, end: Point) -> float:
+    return math.atan2(end[1] - start[1], end[0] - start[0])
+
+
+def _distance(start: Point, end: Point) -> float:
+    return math.hypot(end[0] - start[0], end[1] - start[1])
+
+
+def _polar(origin: Point, angle: float, length: float) -> Point:
     return (origin[0] + length * math.cos(angle), origin[1] + length * math.sin(angle))
+
+
+def _blend(start: Point, end: Point, later: tuple | None, t: float) -> float:
+    """A ray's length blended toward the ``later`` ray's (start, end)."""
+    length = _distance(start, end)
+    if later is not None:
+        length += (_distance(*later) - length) * t
+    return length

@@ -1,4 +1,5 @@
-"""Streaming video files, chosen by extension: H.264 ``.mp4`` (imageio-ffmpeg), ``.webm`` and ``.avi`` (OpenCV).
+"""Streaming video files, chosen by extension: H.264 ``.mp4``, VP8 ``.webm`` and MJPG ``.avi``, encoded by the
+ffmpeg that imageio-ffmpeg ships.
 
 Frames are written one at a time, so memory stays flat however long the video. The file is
 written under a temporary name and renamed when closed: an error leaves no half-written file.
@@ -16,7 +17,13 @@ import numpy as np
 from render.errors import RenderError
 from render.files import check_folder, publish, temporary_beside
 
-FORMATS = {".mp4": "H.264 via imageio-ffmpeg", ".webm": "VP8 via OpenCV", ".avi": "MJPG via OpenCV"}
+FORMATS = {".mp4": "H.264", ".webm": "VP8", ".avi": "MJPG"}
+#: ffmpeg's encoder, output pixel format and options for each format (fast settings: videos are written often)
+ENCODERS = {
+    ".mp4": ("libx264", "yuv420p", ("-preset", "veryfast", "-crf", "20")),
+    ".webm": ("libvpx", "yuv420p", ("-deadline", "realtime", "-cpu-used", "8", "-b:v", "4M", "-crf", "10")),
+    ".avi": ("mjpeg", "yuvj420p", ("-q:v", "3")),
+}
 
 
 class VideoWriter:
@@ -42,30 +49,23 @@ class VideoWriter:
         self._sink = None
 
     def _open(self, width: int, height: int) -> None:
-        if self.suffix == ".mp4":
-            import imageio_ffmpeg
+        import imageio_ffmpeg
 
-            self._sink = imageio_ffmpeg.write_frames(
-                str(self._tmp),
-                (width, height),
-                fps=self.fps,
-                codec="libx264",
-                pix_fmt_in="rgb24",
-                pix_fmt_out="yuv420p",
-                quality=None,
-                bitrate=None,
-                output_params=["-preset", "veryfast", "-crf", "20"],
-                macro_block_size=2,
-                ffmpeg_log_level="quiet",  # a failure is reported once, by this writer
-            )
-            self._sink.send(None)
-        else:
-            import cv2
-
-            fourcc = cv2.VideoWriter_fourcc(*("VP80" if self.suffix == ".webm" else "MJPG"))
-            self._sink = cv2.VideoWriter(str(self._tmp), fourcc, self.fps, (width, height))
-            if not self._sink.isOpened():
-                raise RenderError(f"OpenCV could not open a {self.suffix} writer for {self.path}")
+        codec, pix_fmt, params = ENCODERS[self.suffix]
+        self._sink = imageio_ffmpeg.write_frames(
+            str(self._tmp),
+            (width, height),
+            fps=self.fps,
+            codec=codec,
+            pix_fmt_in="rgb24",
+            pix_fmt_out=pix_fmt,
+            quality=None,
+            bitrate=None,
+            output_params=list(params),
+            macro_block_size=2,
+            ffmpeg_log_level="quiet",  # a failure is reported once, by this writer
+        )
+        self._sink.send(None)
 
     def write(self, frame: np.ndarray) -> None:
         """Append one ``(height, width, 3)`` RGB ``uint8`` frame."""
@@ -83,13 +83,11 @@ class VideoWriter:
         try:
             if self._sink is None:
                 self._open(width, height)
-            if self.suffix == ".mp4":
-                self._sink.send(np.ascontiguousarray(frame))
-            else:
-                self._sink.write(np.ascontiguousarray(frame[..., ::-1]))
+            self._sink.send(np.ascontiguousarray(frame))
         except (OSError, RuntimeError) as error:
+            reason = self._named(error)  # before the partial file goes: a full disk is seen while it is full
             self.abort()
-            raise RenderError(f"could not write {self.path}: {self._named(error)}") from None
+            raise RenderError(f"could not write {self.path}: {reason}") from None
         self.frames += 1
 
     def _named(self, error: BaseException) -> str:
@@ -99,7 +97,8 @@ class VideoWriter:
             return reason
         lines = [line.strip() for line in str(error).replace(str(self._tmp), str(self.path)).splitlines()]
         known = [line for line in lines if any(word in line for word in _CAUSES)]
-        return (known or [line for line in lines if line] or [type(error).__name__])[-1]
+        told = [line for line in lines if line and not line.endswith(":")]  # not a header such as "STDERR OUTPUT:"
+        return (known or told or [type(error).__name__])[-1]
 
     def close(self) -> Path:
         """Finish the file and move it into place; returns its path."""
@@ -107,16 +106,14 @@ class VideoWriter:
             self._tmp.unlink(missing_ok=True)
             raise RenderError(f"no frames were written: {self.path} was not created")
         try:
-            if self.suffix == ".mp4":
-                self._sink.close()
-            else:
-                self._sink.release()
+            self._sink.close()
         except (OSError, RuntimeError) as error:
             self._sink = None
+            reason = self._named(error)
             self.abort()
-            raise RenderError(f"could not finish {self.path}: {self._named(error)}") from None
+            raise RenderError(f"could not finish {self.path}: {reason}") from None
         self._sink = None
-        # OpenCV's writers drop failed writes silently and ffmpeg can fail at its trailer: count what reached the file
+        # ffmpeg can fail at its trailer without an error the pipe sees: count what reached the file
         found = _frames_in(self._tmp)
         if found != self.frames:
             reason = _full_disk(self._tmp) or "the encoder's writes did not all reach the file"
@@ -134,7 +131,7 @@ class VideoWriter:
         """Stop writing and remove the partial file."""
         if self._sink is not None:
             try:
-                self._sink.close() if self.suffix == ".mp4" else self._sink.release()
+                self._sink.close()
             except (OSError, RuntimeError, ValueError):  # the encoder may already be broken; the file goes anyway
                 pass
             self._sink = None

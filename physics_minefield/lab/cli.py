@@ -3,20 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 from falcon_core import AgentFileError, ParameterError
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab import commands as run
 from physics_minefield.lab.commands import ABLATION, CONTINUOUS, REPRODUCE, SWEEP, TRAIN, TUNE
-from physics_minefield.lab.executors import ClusterError, StopRequested
+from physics_minefield.lab.executors import ClusterError, StopRequested, raise_stop
 from physics_minefield.lab.options import (
     OneLineParser,
     add_field_options,
     agent_options,
     env_options,
     experiment_options,
+    pixels,
     positive,
     run_options,
     seed,
@@ -26,6 +29,8 @@ from render.errors import RenderError
 
 #: the errors that mean "bad input": one line and exit code 2 (anything else keeps its traceback)
 USER_ERRORS = (ParameterError, MinefieldError, AgentFileError, RenderError, OSError)
+#: the commands that write a results folder of runs, which a rerun resumes
+RESUMABLE = ("train", "reproduce", "ablation", "continuous", "noise-sweep", "tune", "rules-study")
 DESCRIPTION = (
     "TD-FALCON with direct code access on a pymunk minefield: train agents, reproduce the paper's "
     "figures, run the ablation and noise studies, and record episode videos off-screen."
@@ -147,7 +152,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=positive, default=5, help="episodes recorded (default 5)")
     p.add_argument("--out", required=True, help="FILE.mp4 (H.264), .webm (VP8) or .avi (MJPG)")
     p.add_argument("--fps", type=int, default=30, help="frames per second (default 30)")
-    p.add_argument("--px", type=int, default=512, help="pixels a side of one episode's frame, 64-4096 (default 512)")
+    p.add_argument("--px", type=pixels, default=512, help="pixels a side of one episode's frame, 64-4096 (default 512)")
     p.add_argument("--tile", metavar="ROWS,COLS", help="several episodes side by side")
     p.add_argument("--compare", metavar="AGENTS", help="agents side by side on the same fields, e.g. da,ae")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -177,14 +182,14 @@ def parser() -> argparse.ArgumentParser:
     p = command("explain", "read a saved TD-FALCON agent as rules: rules.md, rules.png, the ten most used", run.explain)
     p.add_argument("agent_file", metavar="AGENT.npz", help="a saved TD-FALCON agent")
     p.add_argument("--out", default="explain", help="output folder (default explain)")
-    env_options(p, fields=False)
+    env_options(p, fields=False, mines=False)  # a rule's thresholds depend on the world and its size only
 
     p = command("report", "write index.html: a folder's reports, figures and videos as one page", run.report)
     p.add_argument("folder", metavar="DIR", help="a results folder (of any command)")
 
     p = command("snapshot", "draw a freshly drawn field to a PNG", run.snapshot)
     p.add_argument("--out", required=True, help="FILE.png (its folder must exist)")
-    p.add_argument("--px", type=int, default=768, help="pixels a side, 64-4096 (default 768)")
+    p.add_argument("--px", type=pixels, default=768, help="pixels a side, 64-4096 (default 768)")
     p.add_argument("--seed", type=seed, help="seed of the field (default 0)")
     env_options(p, fields=False)
     return top
@@ -193,6 +198,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command: bad input prints one line and exits 2; Ctrl-C exits 130 and SIGTERM 143."""
     args = parser().parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, raise_stop) if main_thread else None
     try:
         args.func(args)
     except USER_ERRORS as error:
@@ -202,12 +209,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"minefield: error: {error}", file=sys.stderr)
         return 1
     except (KeyboardInterrupt, StopRequested) as stop:
-        where = f" in {args.out}" if getattr(args, "out", None) else ""
-        print(
-            f"minefield: stopped; the runs that had finished are kept{where}; run the same command again to resume",
-            file=sys.stderr,
-        )
+        if args.command in RESUMABLE:
+            where = f" in {args.out}" if getattr(args, "out", None) else ""
+            text = f"the runs that had finished are kept{where}; run the same command again to resume"
+        else:
+            text = f"{args.out} was not written (nothing half-made is left)" if getattr(args, "out", None) else ""
+        print(f"minefield: stopped{'; ' + text if text else ''}", file=sys.stderr)
         return 143 if isinstance(stop, StopRequested) else 130
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

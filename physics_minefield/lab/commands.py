@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from falcon_core import ParameterError
-from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig, load_toml
+from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig, load_toml, size_unit
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.options import CHANNEL_PARAMS, FLOAT_PARAMS, TRAINING_OPTIONS
 
@@ -76,18 +76,24 @@ def train(args: argparse.Namespace) -> None:
     from physics_minefield.lab.report import grouped
     from physics_minefield.lab.results import run_many
 
+    from physics_minefield.lab.run_report import write_run_report
+
     config = build_config(args, TRAIN)
-    summaries = run_many(grouped({config.agent: (config, Path(args.out))}, args.seed_groups), execution(args))
-    for summary, group in zip(summaries.values(), args.seed_groups):
+    experiments = grouped({config.agent: (config, Path(args.out))}, args.seed_groups)
+    summaries = run_many(experiments, execution(args))
+    unit = size_unit(config.agent)
+    for summary, group, (_, folder) in zip(summaries.values(), args.seed_groups, experiments.values()):
         late = summary["late"]
         greedy = summary["greedy"]["success"]["mean"]
         print(
             f"{config.agent} (seed group {group}): late success {late['success']['mean'] * 100:.1f}% "
             f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
             + ("" if greedy != greedy else f"greedy {greedy * 100:.1f}%, ")
-            + f"nodes {late['nodes']['mean']:.0f}, {late['us_agent']['mean']:.1f} us/step (agent)"
+            + ("" if unit == "(no size)" else f"{unit} {late['nodes']['mean']:.0f}, ")
+            + f"{late['us_agent']['mean']:.1f} us/step (agent)"
         )
-    print(f"results in {args.out}")
+        write_run_report(folder)
+    print(f"results in {args.out} (open {Path(args.out) / 'index.html'})")
 
 
 def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, ...]:
@@ -140,9 +146,12 @@ def sweep(args: argparse.Namespace) -> None:
     agents = AGENTS if args.agents is None else tuple(a.strip() for a in args.agents.split(","))
     if args.baselines and "ppo" not in agents:
         agents += ("ppo",)
+    defaults = SWEEP
+    if (args.sonar_filter or 1) > 1:  # the filter acts on the swept model; its clean base is that model at level 0
+        defaults = {**SWEEP, "env": {"noise": f"{args.noise_model}=0"}}
     rows = noise_sweep(
         args.out,
-        build_config(args, SWEEP, study=True),
+        build_config(args, defaults, study=True),
         agents=agents,
         model=args.noise_model,
         levels=levels,
@@ -170,9 +179,14 @@ def report(args: argparse.Namespace) -> None:
     """Write a results folder's index.html."""
     from physics_minefield.lab.webpage import write_index
 
+    from physics_minefield.lab.run_report import write_run_report
+
     if not Path(args.folder).is_dir():
         raise ParameterError(f"folder={args.folder!r} is not allowed: expected a results folder that exists")
-    print(f"wrote {write_index(args.folder)}")
+    if (Path(args.folder) / "summary.json").is_file():  # a train folder: its report is made from its results
+        print(f"wrote {write_run_report(args.folder)}")
+    else:
+        print(f"wrote {write_index(args.folder)}")
 
 
 def demo(args: argparse.Namespace) -> None:
@@ -195,6 +209,11 @@ def video(args: argparse.Namespace) -> None:
             grid = ()
         if len(grid) != 2 or min(grid) < 1:
             raise ParameterError(f"--tile {args.tile!r} is not allowed: expected ROWS,COLS like 2,2")
+    if grid is not None and args.compare:
+        raise ParameterError(
+            f"--tile {args.tile} has no effect with --compare: the compared agents stand side by side, one episode "
+            "each at a time; leave out --tile"
+        )
     settings = VideoSettings(fps=args.fps, size=args.px)
     VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
     if args.compare:
@@ -246,10 +265,6 @@ def explain(args: argparse.Namespace) -> None:
     """Read a saved TD-FALCON agent as rules."""
     from physics_minefield.lab.explain import explain
 
-    if args.n_mines is not None:
-        raise ParameterError(
-            "--mines has no effect on explain: a rule's thresholds depend on the world and its size only"
-        )
     print(explain(args.agent_file, args.out, build_config(args, TRAIN) if env_given(args) else None))
 
 

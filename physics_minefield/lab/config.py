@@ -18,11 +18,19 @@ from falcon_core.errors import check_choice, check_int
 from falcon_core.presets import default_preset, preset_values
 
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
-BASELINES = ("ppo", "dqn", "maskable-ppo", "scripted")  # deep-RL baselines (the 'baselines' extra) and a rule
+DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo")  # Stable-Baselines3's (the 'baselines' extra)
+BASELINES = (*DEEP_BASELINES, "scripted")  # the deep-RL baselines and a rule
 MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
 #: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
 TASK_VALUES = {"paper": {"complement_state": MINEFIELD_SONAR}, "reference": {"complement_state": MINEFIELD_SONAR}}
 ENVS = ("discrete", "continuous")
+
+
+def size_unit(agent: str) -> str:
+    """What an agent's size (the ``nodes`` column of its trial records) counts, in the words of a report."""
+    if agent in DEEP_BASELINES:
+        return "weights"
+    return {"bp": "hidden units", "scripted": "(no size)"}.get(agent, "nodes")
 SONARS, CONTROLLERS, BEARINGS = ("grid", "continuous"), ("steering", "moves"), ("octant", "fine", "continuous")
 
 
@@ -137,7 +145,11 @@ class ExperimentConfig:
                 "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"
             )
         object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env))
+        if isinstance(self.rules, (str, bytes, Mapping)) or not isinstance(self.rules, (list, tuple)):
+            raise ParameterError(f"rules={self.rules!r} is not allowed: expected a list of [[rule]] tables")
         object.__setattr__(self, "rules", tuple(dict(r) if isinstance(r, Mapping) else r for r in self.rules))
+        if not isinstance(self.rules_from, str):
+            raise ParameterError(f"rules_from={self.rules_from!r} is not allowed: expected a folder's path ('': none)")
         if self.rules or self.rules_from:
             if self.agent not in ("da", "ae"):
                 raise ParameterError(f"rules are not allowed for agent={self.agent!r}: only TD-FALCON takes rules")
@@ -264,3 +276,7 @@ def load_toml(path: str | Path, option: str = "--config") -> dict:
         raise ParameterError(f"{option} {path}: no such file") from None
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{option} {path}: not valid TOML ({error})") from None
+    except UnicodeDecodeError as error:
+        raise ParameterError(
+            f"{option} {path}: not valid TOML (not UTF-8 text: {error.reason} at byte {error.start})"
+        ) from None

@@ -11,6 +11,7 @@ from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.recording import VideoSettings, record_video
+from physics_minefield.lab.run_report import files_and_next_steps, settings
 from physics_minefield.lab.stats import across_runs, blocks
 from physics_minefield.lab.storage import (
     atomic_write_csv,
@@ -23,6 +24,14 @@ from physics_minefield.lab.storage import (
 from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
 from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
+
+
+COLUMNS_LEGEND = (
+    "Each row is a block of trials: the share that reached the target (success), hit a mine or ran out of "
+    "decisions (timeout); normalized steps, the steps taken over the shortest path's (1.0: shortest) on "
+    "successful trials; nodes, the network's size at the block's end; and the microseconds of one "
+    "sense-act-learn cycle."
+)
 
 
 def demo(
@@ -76,7 +85,13 @@ def demo(
             progress=progress,
         )
         text += f"\n\ngreedy episodes in {info['path']}: {', '.join(info['outcomes'])}"
-    atomic_write_text(folder / "demo.md", f"# Demo: direct code access, {trials} trials\n\n```\n{text}\n```\n")
+    report = [f"# Demo: direct code access, {trials} trials", "", settings(config, measures=False), "", "## The learning curve", ""]
+    report += ["```", text, "```", "", COLUMNS_LEGEND, "", "![learning curve](learning_curve.png)"]
+    if video:
+        report += ["", "## Greedy episodes", "", f"`episodes.mp4`: {episodes} greedy episodes on fresh fields."]
+    atomic_write_text(folder / "demo.md", "\n".join(report) + "\n")  # written first: the file list names it
+    report += ["", *files_and_next_steps(folder, folder / "agent.npz")]
+    atomic_write_text(folder / "demo.md", "\n".join(report) + "\n")
     write_index(folder)
     text += f"\nwrote {folder}/: learning_curve.png, trials.csv, agent.npz, config.json, demo.md, index.html" + (
         ", episodes.mp4" if video else ""

@@ -137,7 +137,7 @@ class Executor:
         previous = signal.getsignal(signal.SIGTERM)
         main = threading.current_thread() is threading.main_thread()
         if main:
-            signal.signal(signal.SIGTERM, _raise_stop)
+            signal.signal(signal.SIGTERM, raise_stop)
         try:
             if self.client is not None:
                 yield from self._dask(function, calls)
@@ -203,5 +203,6 @@ class Executor:
             raise
 
 
-def _raise_stop(signum: int, frame: object) -> None:
+def raise_stop(signum: int, frame: object) -> None:
+    """A SIGTERM handler: stop as Ctrl-C does, so that what is being written is cleaned up on the way out."""
     raise StopRequested(signum)

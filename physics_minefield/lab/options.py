@@ -12,6 +12,7 @@ from typing import Any
 from falcon_core import BPParameters, FalconParameters
 from falcon_core.presets import PRESETS
 from physics_minefield.lab.config import AGENTS, BASELINES, EnvConfig, ExperimentConfig
+from render.scene import frame_size_problem
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -45,6 +46,18 @@ def integer(low: int) -> Callable[[str], int]:
 
 
 positive, seed = integer(1), integer(0)
+
+
+def pixels(text: str) -> int:
+    """An argument type: pixels a side of a frame (an even number in the renderer's range)."""
+    try:
+        value: object = int(text)
+    except ValueError:
+        value = text
+    problem = frame_size_problem(value)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return value  # type: ignore[return-value]
 
 
 def triple(text: str) -> tuple[float, float, float]:
@@ -198,12 +211,15 @@ def experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: b
     group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
 
 
-def env_options(parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True, world: bool = True) -> None:
-    """The environment's options, generated from EnvConfig: all of them, or (``fields=False``) the world and
-    its size only; ``world=False`` leaves out the choice of world, ``noise=False`` the noise."""
+def env_options(
+    parser: argparse.ArgumentParser, noise: bool = True, fields: bool = True, world: bool = True, mines: bool = True
+) -> None:
+    """The environment's options, generated from EnvConfig: all of them, or (``fields=False``) the world, its
+    size and (unless ``mines=False``) its mines only; ``world=False`` leaves out the choice of world,
+    ``noise=False`` the noise."""
     skip = ({"noise"} if not noise else set()) | (set(WORLD_FIELDS) if not world else set())
     if not fields:
-        skip |= {f.name for f in dataclasses.fields(EnvConfig)} - {"kind", "size", "n_mines"}
+        skip |= {f.name for f in dataclasses.fields(EnvConfig)} - {"kind", "size", *(("n_mines",) if mines else ())}
     add_field_options(parser.add_argument_group("environment"), EnvConfig, skip, none_means="the environment's own")
 
 

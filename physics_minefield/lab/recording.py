@@ -17,8 +17,8 @@ from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
 from physics_minefield.lab.factories import check_agent_fits, make_env, to_agent_action, to_env_action
 from physics_minefield.lab.rollout import play
 from physics_minefield.lab.trials import run_trials
-from render.draw import MAX_FRAME, MIN_FRAME, draw_scene, end_card
-from render.scene import Scene, interpolate
+from render.draw import draw_scene, end_card
+from render.scene import Scene, frame_size_problem, interpolate
 from render.still import save_png
 from render.video import VideoWriter, tile
 
@@ -37,10 +37,9 @@ class VideoSettings:
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
             raise ParameterError(f"fps={self.fps!r} is not allowed: expected an integer in [1, 240]")
-        if not isinstance(self.size, int) or not MIN_FRAME <= self.size <= MAX_FRAME or self.size % 2:
-            raise ParameterError(
-                f"size={self.size!r} is not allowed: expected an even number of pixels in [{MIN_FRAME}, {MAX_FRAME}]"
-            )
+        problem = frame_size_problem(self.size)
+        if problem:
+            raise ParameterError(f"size={problem}")
 
     @property
     def frames_per_move(self) -> int:
@@ -144,8 +143,13 @@ def record_video(
     Returns the outcomes, the number of decisions and of frames written.
     """
     settings = settings or VideoSettings()
-    if episodes < 1:
-        raise ValueError(f"episodes={episodes!r} is not allowed: expected an integer >= 1")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ParameterError(f"episodes={episodes!r} is not allowed: expected an integer >= 1")
+    if grid is not None and episodes < grid[0] * grid[1]:
+        raise ParameterError(
+            f"grid={grid!r} is not allowed with episodes={episodes}: its {grid[0] * grid[1]} tiles would show "
+            f"{grid[0] * grid[1] - episodes} black; record at least {grid[0] * grid[1]} episodes, or a smaller grid"
+        )
     seeds = np.random.SeedSequence(seed).generate_state(episodes)
     played = [play_episode(agent, env, int(s), e + 1) for e, s in enumerate(seeds)]
     outcomes = [info["outcome"] for _, info in played]

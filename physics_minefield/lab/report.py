@@ -6,7 +6,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.config import ExperimentConfig, size_unit
 from physics_minefield.lab.stats import iqm_interval, performance_profile, probability_of_improvement
 from render.plots import plot_ranges
 
@@ -60,6 +60,7 @@ def distribution(summaries: Sequence[dict]) -> dict:
         "nodes_max": max(nodes),
         "us_decision": sum(e["us_decision"] for e in greedy) / len(greedy) if greedy else math.nan,
         "us_agent": sum(s["late"]["us_agent"]["mean"] for s in summaries) / len(summaries),
+        "size_unit": size_unit(summaries[0]["config"]["agent"]),
     }
 
 
@@ -80,8 +81,16 @@ def row(label: str, groups: str, d: dict) -> str:
         f"| {d['late_iqm'] * 100:.1f} [{d['late_iqm_low'] * 100:.1f}, {d['late_iqm_high'] * 100:.1f}] "
         f"| {d['late_success_worst'] * 100:.1f} "
         f"| {d['runs_at_90']}/{d['runs']} | {_trials(d['trials_to_90_median'])}, {_trials(d['trials_to_90_worst'])} "
-        f"| {greedy} | {d['nodes_mean']:.0f}, {d['nodes_max']} | {decision} | {d['us_agent']:.1f} |"
+        f"| {greedy} | {_size(d)} | {decision} | {d['us_agent']:.1f} |"
     )
+
+
+def _size(d: dict) -> str:
+    """The size column: nodes (mean, max) of TD-FALCON; another agent's size named as what it counts."""
+    if d["size_unit"] == "(no size)":
+        return "-"
+    size = f"{d['nodes_mean']:.0f}, {d['nodes_max']}"
+    return size if d["size_unit"] == "nodes" else f"{size} {d['size_unit']}"
 
 
 def table(summaries: dict[str, dict], groups: Sequence[int]) -> list[str]:

@@ -17,8 +17,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from falcon_core import ParameterError
-from physics_minefield.lab.config import ExperimentConfig
+from falcon_core import ParameterError, load_agent
+from falcon_core.io import load_archive
+from physics_minefield.lab.config import AGENTS, DEEP_BASELINES, ExperimentConfig
 from physics_minefield.lab.executors import Execution, Executor
 from physics_minefield.lab.stats import LATE_TRIALS, across_runs, blocks, interval, summarize, trials_to
 from physics_minefield.lab.storage import (
@@ -132,11 +133,15 @@ def _run_complete(folder: Path, config: ExperimentConfig, run: int) -> bool:
     agent = folder / f"agent-run{run}.npz"
     evaluation = folder / "runs" / f"eval{run}.json"
     try:
-        if not agent.exists() or agent.stat().st_size == 0 or len(read_csv(table)) != config.trials:
+        if not agent.exists() or len(read_csv(table)) != config.trials:
             return False
+        if config.agent in AGENTS:  # the agent file must load: a truncated one does not count
+            load_agent(agent)
+        else:
+            load_archive(agent)
         if config.evaluation_episodes:
             return isinstance(json.loads(evaluation.read_text()).get("success"), (int, float))
-    except (OSError, UnicodeDecodeError, ValueError, AttributeError, csv.Error):
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError, csv.Error):  # AgentFileError is a ValueError
         return False
     return True
 
@@ -148,6 +153,8 @@ def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: E
     runs); finished runs are skipped (and said so). Interrupted, every run that had finished
     is on disk, and running the same call again resumes.
     """
+    for config, _ in experiments.values():
+        preflight(config)
     with Executor(execution) as executor, ExitStack() as locks:
         tasks = []
         for label, (config, out) in experiments.items():
@@ -169,6 +176,23 @@ def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: E
                 bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
                 bar.update(1)
         return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
+
+
+def preflight(config: ExperimentConfig) -> None:
+    """Refuse what would fail only once runs start (a missing extra, a missing source of rules) before
+    anything is written: a refused command leaves no folder and no ``config.json`` behind."""
+    if config.agent in DEEP_BASELINES:
+        from physics_minefield.lab.baselines import require_baselines
+
+        require_baselines()
+    if config.rules_from:
+        missing = [r for r in range(config.runs) if not (Path(config.rules_from) / f"agent-run{r}.npz").is_file()]
+        if missing:
+            raise ParameterError(
+                f"rules_from={config.rules_from!r} is not allowed: it holds no agent-run{missing[0]}.npz (run "
+                f"{missing[0]} starts from the rules of that folder's run {missing[0]}); name a folder of trained "
+                "agents"
+            )
 
 
 def run_experiment(config: ExperimentConfig, out: str | Path, execution: Execution = Execution()) -> dict:

@@ -15,8 +15,10 @@ import sys
 import tempfile
 from collections.abc import Iterable, Sequence
 from importlib import metadata
+from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 
+from falcon_core import ParameterError
 from falcon_core.io import atomic_write
 
 PACKAGES = (
@@ -72,7 +74,7 @@ def versions() -> dict:
     return out
 
 
-#: the packages whose sources make a run's results (their .py and .pyx files are hashed)
+#: the packages whose code makes a run's results (their .py and .pyx files and compiled modules are hashed)
 SOURCE_PACKAGES = ("falcon_core", "physics_minefield", "render")
 
 
@@ -80,17 +82,23 @@ SOURCE_PACKAGES = ("falcon_core", "physics_minefield", "render")
 def source() -> dict:
     """Which code made a result: a SHA-256 of the packages' sources and, in a git checkout, the revision.
 
-    The hash covers every ``.py`` and ``.pyx`` file of the three packages (paths and contents), so
-    two results with the same hash were made by the same code whatever the version number says.
+    The hash covers every ``.py`` and ``.pyx`` file of the three packages and their compiled extension
+    modules (paths and contents: a wheel install ships the kernel compiled, without its source), so two
+    results with the same hash were made by the same code whatever the version number says.
     """
     digest = hashlib.sha256()
     roots = [Path(importlib.import_module(name).__file__).parent for name in SOURCE_PACKAGES]
     for root in roots:
-        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".pyx") and "__pycache__" not in p.parts):
+        for path in sorted(p for p in root.rglob("*") if _is_code(p) and "__pycache__" not in p.parts):
             digest.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
             digest.update(path.read_bytes())
             digest.update(b"\0")
     return {"sha256": digest.hexdigest(), **_git_revision(roots[0].parent)}
+
+
+def _is_code(path: Path) -> bool:
+    """A file that makes results: Python source, Cython source, or a compiled extension module."""
+    return path.suffix in (".py", ".pyx") or any(path.name.endswith(end) for end in EXTENSION_SUFFIXES)
 
 
 def agents_digest(folder: str | os.PathLike) -> str:
@@ -125,6 +133,8 @@ def _git_revision(folder: Path) -> dict:
 
 def check_writable(folder: str | os.PathLike) -> Path:
     """Create ``folder`` if needed and make sure files can be written in it."""
+    if not str(folder).strip():
+        raise ParameterError(f"out={str(folder)!r} is not allowed: expected a folder's name (use . for this folder)")
     path = Path(folder)
     try:
         path.mkdir(parents=True, exist_ok=True)

@@ -242,6 +242,18 @@ class TuneSettings:
             raise ParameterError(f"held_out_runs={runs!r} is not allowed: expected an integer >= 1, or None")
 
 
+def _storage(optuna: object, url: str) -> object:
+    """Optuna's database storage at ``url``; one it cannot open is refused in one line naming it."""
+    try:
+        return optuna.storages.RDBStorage(url, heartbeat_interval=60, grace_period=180)  # type: ignore[attr-defined]
+    except Exception as error:  # SQLAlchemy's errors (a bad URL, no server) and a missing database driver
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ParameterError(
+            f"storage={url!r} is not allowed: Optuna cannot open it ({type(error).__name__}: {reason}); give an "
+            "RDB URL such as sqlite:///study.db or postgresql://user@host/db"
+        ) from None
+
+
 def tune(
     out: str | Path,
     base: ExperimentConfig,
@@ -268,12 +280,12 @@ def tune(
     for dimension in space:  # every end of every range must make a valid configuration before anything runs
         for value in dimension.choices or (dimension.low, dimension.high):
             with_values(base, {dimension.name: value})
+    shared = None if settings.storage is None else _storage(optuna, settings.storage)  # refused before any file
     folder = check_writable(out)
-    storage = settings.storage or f"sqlite:///{(folder / 'study.db').resolve()}"
     # with a shared storage several processes work on one study: the output folder is not locked then
     with FolderLock(folder) if settings.storage is None else nullcontext(), Executor(execution) as executor:
         study = optuna.create_study(
-            storage=optuna.storages.RDBStorage(storage, heartbeat_interval=60, grace_period=180),
+            storage=shared or _storage(optuna, f"sqlite:///{(folder / 'study.db').resolve()}"),
             study_name=settings.study_name,
             direction="maximize",
             sampler=optuna.samplers.TPESampler(seed=base.seed),

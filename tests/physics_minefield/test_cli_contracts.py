@@ -82,8 +82,8 @@ def test_explain_reads_the_field_size_from_the_agent_and_refuses_what_changes_no
     assert run_main(["explain", grid, "--out", str(tmp_path / "ok")]) == 0  # trained on 6 cells: read as such
     assert run_main(["explain", grid, "--size", "8", "--out", str(tmp_path / "e")]) == 2
     assert "6 cells a side" in capsys.readouterr().err
-    assert run_main(["explain", grid, "--mines", "3", "--out", str(tmp_path / "e")]) == 2
-    assert "--mines has no effect on explain" in capsys.readouterr().err
+    assert run_main(["explain", grid, "--mines", "3", "--out", str(tmp_path / "e")]) == 2  # not an option of explain
+    assert "unrecognized arguments: --mines" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("target", ["/proc/x.mp4", "/proc/x.png"])

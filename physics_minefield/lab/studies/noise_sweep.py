@@ -52,8 +52,10 @@ def _file_label(label: str) -> str:
     return label.replace(":", "-")
 
 
-def _noise(model: str, level: float) -> str:
-    return "" if level == 0 else f"{model}={level:g}"
+def _noise(model: str, level: float, sonar_filter: int) -> str:
+    """The noise spec of one level; level 0 is no noise, written as the model at 0 when a sonar filter is on (the
+    noiseless environment: a level-0 model draws nothing, and the filter of a clean sensor changes nothing)."""
+    return "" if level == 0 and sonar_filter == 1 else f"{model}={level:g}"
 
 
 def noise_sweep(
@@ -92,6 +94,8 @@ def noise_sweep(
     test_episodes = DEFAULT_TEST_EPISODES if test_episodes is None else test_episodes
     if isinstance(test_episodes, bool) or not isinstance(test_episodes, int) or test_episodes < 1:
         raise ParameterError(f"test_episodes={test_episodes!r} is not allowed: expected an integer >= 1")
+    if len(set(levels)) != len(levels):
+        raise ParameterError(f"levels={tuple(levels)!r} is not allowed: a level is given twice; give each level once")
     low, high = MODELS[model]
     for level in levels:
         if not np.isfinite(level) or level < low or (high is not None and level > high):
@@ -112,7 +116,7 @@ def noise_sweep(
     if protocol == "train-noisy":
         experiments = {
             f"{a} {level:g} [group {g}]": (
-                config_of(a, g).replace(env=_with_noise(base, _noise(model, level))),
+                config_of(a, g).replace(env=_with_noise(base, _noise(model, level, base.env.sonar_filter))),
                 folder(a, g, f"{a}-{level:g}"),
             )
             for a, g in cells
@@ -138,7 +142,7 @@ def noise_sweep(
                 if cell.exists() and not execution.force:
                     rows += [dict(r) for r in read_csv(cell)]
                     continue
-                noisy = config.replace(env=_with_noise(config, _noise(model, level)))
+                noisy = config.replace(env=_with_noise(config, _noise(model, level, config.env.sonar_filter)))
                 cell_rows = []
                 for run in range(config.runs):
                     agent = load_agent(str(trained_folder / f"agent-run{run}.npz"))

@@ -1,0 +1,124 @@
+"""Random arguments for gym.make and random TOML configurations for the command line: every case either works
+or is refused in the documented way (a MinefieldError from an environment; exit code 2 with one line, and nothing
+left on disk, from the command line). Derandomized, so CI sees the same cases every run."""
+
+import contextlib
+import inspect
+import io
+
+import gymnasium as gym
+import numpy as np
+import tomli_w
+from commands import run_main
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import physics_minefield  # noqa: F401  (registers the ids)
+from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
+from physics_minefield.errors import MinefieldError
+from physics_minefield.lab.config import EnvConfig
+
+def fuzz(examples: int) -> settings:
+    return settings(
+        derandomize=True,
+        deadline=None,
+        max_examples=examples,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    )
+
+WORDS = ["", "x", "grid", "continuous", "steering", "moves", "octant", "fine", "delayed", "immediate", "rgb_array"]
+NOISE = ["sonar_gauss=0.5", "sonar_gauss=-1", "bearing_flip=0.1", "sonar_dropout=2", "gauss", "sonar_echo=0.2,x=1"]
+VALUES = st.one_of(
+    st.booleans(),
+    st.integers(-3, 24),
+    st.floats(-2, 40, allow_nan=False),
+    st.sampled_from([float("nan"), float("inf")]),
+    st.sampled_from(WORDS + NOISE),
+    st.lists(st.integers(-1, 5), max_size=3),
+)
+
+
+def arguments(cls: type) -> list[str]:
+    return [name for name in inspect.signature(cls.__init__).parameters if name != "self"]
+
+
+@fuzz(200)
+@given(
+    st.sampled_from(["Minefield-v0", "MinefieldContinuous-v0"]),
+    st.data(),
+)
+def test_random_environment_arguments_are_refused_or_make_a_working_environment(env_id, data):
+    names = arguments(MinefieldEnv if env_id == "Minefield-v0" else MinefieldContinuousEnv)
+    kwargs = data.draw(st.dictionaries(st.sampled_from(names), VALUES, max_size=4))
+    if "render_mode" in kwargs:  # gym.make itself reads it as a string before the environment is made
+        kwargs["render_mode"] = data.draw(st.sampled_from([None, "rgb_array", "human", "x"]))
+    if isinstance(kwargs.get("size"), int) and kwargs["size"] > 12:
+        kwargs["size"] = 12  # a large field only costs time
+    try:
+        env = gym.make(env_id, **kwargs)
+        obs, info = env.reset(seed=0)
+    except MinefieldError:
+        return
+    assert env.observation_space.contains(obs)
+    for _ in range(5):
+        action = env.action_space.sample(mask=info["action_mask"] if env_id == "Minefield-v0" else None)
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        if terminated or truncated:
+            obs, info = env.reset()
+
+
+@fuzz(200)
+@given(st.sampled_from(["Minefield-v0", "MinefieldContinuous-v0"]), st.lists(VALUES, min_size=1, max_size=4))
+def test_random_actions_and_reset_options_are_refused_or_work(env_id, actions):
+    env = gym.make(env_id)
+    for action in actions:
+        env.reset(seed=0)
+        try:
+            env.step(action)
+        except MinefieldError:
+            pass
+        try:
+            env.reset(seed=0, options=action)
+        except MinefieldError:
+            pass
+
+
+ENV_KEYS = [name for name in EnvConfig.__dataclass_fields__]
+TOP_KEYS = ["agent", "trials", "runs", "seed", "block", "evaluation_episodes", "rules", "rules_from", "bogus"]
+PARAM_KEYS = ["preset", "rho", "learning_rate", "complement_state", "containment", "q_window", "bound", "hidden"]
+TOML_VALUES = st.one_of(VALUES, st.sampled_from(["da", "ae", "bp", "robust", "paper", "noisy"]))
+CONFIGS = st.fixed_dictionaries(
+    {},
+    optional={
+        "top": st.dictionaries(st.sampled_from(TOP_KEYS), TOML_VALUES, max_size=3),
+        "env": st.one_of(st.dictionaries(st.sampled_from(ENV_KEYS), TOML_VALUES, max_size=3), TOML_VALUES),
+        "params": st.one_of(st.dictionaries(st.sampled_from(PARAM_KEYS), TOML_VALUES, max_size=3), TOML_VALUES),
+    },
+)
+
+
+@fuzz(60)
+@given(CONFIGS, st.integers(0, 10**6))
+def test_a_random_toml_configuration_runs_or_is_refused_in_one_line_leaving_nothing(tmp_path_factory, config, key):
+    folder = tmp_path_factory.mktemp("toml")
+    table = dict(config.get("top", {}))
+    for name in ("env", "params"):
+        if name in config:
+            table[name] = config[name]
+    if isinstance(table.get("env"), dict) and isinstance(table["env"].get("size"), int):
+        table["env"]["size"] = min(table["env"]["size"], 10)  # a large field only costs time
+    path = folder / "config.toml"
+    path.write_text(tomli_w.dumps(table))
+    out = folder / f"out-{key}"
+    fast = ["--trials", "3", "--runs", "1", "--evaluation-episodes", "0", "--quiet"]
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = run_main(["train", "--config", str(path), "--out", str(out), *fast])
+    assert code in (0, 2), err.getvalue()
+    if code == 2:
+        lines = err.getvalue().strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("minefield: error: "), err.getvalue()
+        assert not out.exists(), f"a refused configuration left {sorted(p.name for p in out.iterdir())}"
+    else:
+        assert (out / "summary.json").exists()
