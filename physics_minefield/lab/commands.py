@@ -75,7 +75,6 @@ def train(args: argparse.Namespace) -> None:
     """Train one agent for some runs on each seed group; print each group's late success."""
     from physics_minefield.lab.report import grouped
     from physics_minefield.lab.results import run_many
-
     from physics_minefield.lab.run_report import write_run_report
 
     config = build_config(args, TRAIN)
@@ -177,9 +176,8 @@ def tune(args: argparse.Namespace) -> None:
 
 def report(args: argparse.Namespace) -> None:
     """Write a results folder's index.html."""
-    from physics_minefield.lab.webpage import write_index
-
     from physics_minefield.lab.run_report import write_run_report
+    from physics_minefield.lab.webpage import write_index
 
     if not Path(args.folder).is_dir():
         raise ParameterError(f"folder={args.folder!r} is not allowed: expected a results folder that exists")

@@ -31,6 +31,8 @@ def size_unit(agent: str) -> str:
     if agent in DEEP_BASELINES:
         return "weights"
     return {"bp": "hidden units", "scripted": "(no size)"}.get(agent, "nodes")
+
+
 SONARS, CONTROLLERS, BEARINGS = ("grid", "continuous"), ("steering", "moves"), ("octant", "fine", "continuous")
 
 

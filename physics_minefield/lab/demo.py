@@ -25,7 +25,6 @@ from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
 from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
 
-
 COLUMNS_LEGEND = (
     "Each row is a block of trials: the share that reached the target (success), hit a mine or ran out of "
     "decisions (timeout); normalized steps, the steps taken over the shortest path's (1.0: shortest) on "
@@ -85,7 +84,8 @@ def demo(
             progress=progress,
         )
         text += f"\n\ngreedy episodes in {info['path']}: {', '.join(info['outcomes'])}"
-    report = [f"# Demo: direct code access, {trials} trials", "", settings(config, measures=False), "", "## The learning curve", ""]
+    report = [f"# Demo: direct code access, {trials} trials", "", settings(config, measures=False), ""]
+    report += ["## The learning curve", ""]
     report += ["```", text, "```", "", COLUMNS_LEGEND, "", "![learning curve](learning_curve.png)"]
     if video:
         report += ["", "## Greedy episodes", "", f"`episodes.mp4`: {episodes} greedy episodes on fresh fields."]

@@ -18,6 +18,7 @@ from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import EnvConfig
 
+
 def fuzz(examples: int) -> settings:
     return settings(
         derandomize=True,
@@ -25,6 +26,7 @@ def fuzz(examples: int) -> settings:
         max_examples=examples,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
     )
+
 
 WORDS = ["", "x", "grid", "continuous", "steering", "moves", "octant", "fine", "delayed", "immediate", "rgb_array"]
 NOISE = ["sonar_gauss=0.5", "sonar_gauss=-1", "bearing_flip=0.1", "sonar_dropout=2", "gauss", "sonar_echo=0.2,x=1"]
