@@ -330,6 +330,11 @@ def large_task(trials: int) -> dict:
     }
 
 
+def default_out(quick: bool) -> str:
+    """Where a run writes when not told: a quick run apart from the committed figures."""
+    return "benchmarks/quick/results.json" if quick else "benchmarks/results.json"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller samples and no 3000-trial runs")
@@ -340,8 +345,7 @@ def main() -> None:
         "benchmarks/quick/results.json, so that a quick run never overwrites the committed figures)",
     )
     args = parser.parse_args()
-    if args.out is None:
-        args.out = "benchmarks/quick/results.json" if args.quick else "benchmarks/results.json"
+    args.out = args.out or default_out(args.quick)
     repeats = 300 if args.quick else 1000
     data = transitions(2000)
     result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick}

@@ -19,6 +19,7 @@ from physics_minefield.lab.options import (
     agent_options,
     env_options,
     experiment_options,
+    folder,
     pixels,
     positive,
     run_options,
@@ -133,7 +134,7 @@ def parser() -> argparse.ArgumentParser:
     add_field_options(p.add_argument_group("search"), TuneSettings, unset=False)
 
     p = command("demo", "the main job: train DA on the paper's field, print its curve, write plot and video", run.demo)
-    p.add_argument("--out", default="minefield-demo", help="output folder (default minefield-demo)")
+    p.add_argument("--out", type=folder, default="minefield-demo", help="output folder (default minefield-demo)")
     p.add_argument("--trials", type=positive, default=1500, help="training trials (default 1500)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the run (default 0)")
     p.add_argument("--episodes", type=positive, default=4, help="greedy episodes in the video (default 4)")
@@ -181,7 +182,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = command("explain", "read a saved TD-FALCON agent as rules: rules.md, rules.png, the ten most used", run.explain)
     p.add_argument("agent_file", metavar="AGENT.npz", help="a saved TD-FALCON agent")
-    p.add_argument("--out", default="explain", help="output folder (default explain)")
+    p.add_argument("--out", type=folder, default="explain", help="output folder (default explain)")
     env_options(p, fields=False, mines=False)  # a rule's thresholds depend on the world and its size only
 
     p = command("report", "write index.html: a folder's reports, figures and videos as one page", run.report)

@@ -48,6 +48,13 @@ def integer(low: int) -> Callable[[str], int]:
 positive, seed = integer(1), integer(0)
 
 
+def folder(text: str) -> str:
+    """An argument type: a folder's name (an empty one would write into the current folder unasked)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a folder's name (use . for this folder)")
+    return text
+
+
 def pixels(text: str) -> int:
     """An argument type: pixels a side of a frame (an even number in the renderer's range)."""
     try:
@@ -246,7 +253,7 @@ def agent_options(parser: argparse.ArgumentParser) -> None:
 def run_options(parser: argparse.ArgumentParser) -> None:
     """Where results go and how the runs are executed."""
     group = parser.add_argument_group("execution")
-    group.add_argument("--out", required=True, help="results folder (a rerun resumes where it stopped)")
+    group.add_argument("--out", type=folder, required=True, help="results folder (a rerun resumes where it stopped)")
     group.add_argument("--workers", type=positive, default=1, help="local processes for the runs (default 1)")
     group.add_argument("--dask", metavar="ADDRESS", help="run on a Dask scheduler (extra 'cluster')")
     group.add_argument("--force", action="store_true", help="discard results of another configuration in --out")
