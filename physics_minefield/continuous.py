@@ -91,6 +91,11 @@ class MinefieldContinuousEnv(MinefieldBase):
       ``invalid_action`` in info, out-of-range steering refused. Then ``sonar_filter``. Then, with
       the same dynamics: the mask in info as int8 and never empty, ``render_fps`` one frame per
       simulated decision, no registered ``TimeLimit`` (``max_episode_steps`` sets ``max_steps``).
+      Then, with the same dynamics: arguments of a wrong type refused rather than coerced
+      (``speed_control=1``, ``noise=5``; ``speed_control`` with the five moves),
+      ``sonar_filter`` above 1 without sonar noise refused (it would change nothing), unknown
+      ``reset`` options refused, and the spec states the horizon (``max_episode_steps``) for the
+      wrappers that read it there.
     """
 
     def __init__(

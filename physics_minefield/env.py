@@ -100,6 +100,10 @@ class MinefieldEnv(MinefieldBase):
       dynamics: the mask in info as int8 and never empty, ``render_fps`` 5 (the decision rate of
       the package's videos), no registered ``TimeLimit`` (the environment's own ``max_steps`` is
       the one horizon, and ``max_episode_steps`` sets it).
+      Then, with the same dynamics: arguments of a wrong type refused rather than coerced
+      (``speed_control=1``, ``noise=5``), ``sonar_filter`` above 1 without sonar noise refused
+      (it would change nothing), unknown ``reset`` options refused, and the spec states the
+      horizon (``max_episode_steps``) for the wrappers that read it there.
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)

@@ -87,8 +87,10 @@ def test_the_filter_cuts_the_misreadings_of_the_ray_ahead():
     assert filtered < 0.6 * single
 
 
-def test_the_filter_leaves_clean_and_level_zero_sensors_alone():
-    for noise in ("", "sonar_gauss=0"):
+def test_the_filter_is_refused_on_a_clean_sensor_and_leaves_a_level_zero_one_alone():
+    with pytest.raises(MinefieldError, match="sonar_filter=5 has no effect without sonar noise"):
+        MinefieldEnv(sonar_filter=5)
+    for noise in ("sonar_gauss=0",):
         a, b = MinefieldEnv(noise=noise, sonar_filter=5), MinefieldEnv()
         oa, _ = a.reset(seed=3)
         ob, _ = b.reset(seed=3)

@@ -182,7 +182,7 @@ def test_a_toml_with_a_number_for_a_table_gives_one_line(tmp_path, capsys, toml,
 def test_a_huge_frame_is_refused_before_training(tmp_path, capsys):
     start = time.time()
     assert run_main(["video", "--px", "100000", "--out", str(tmp_path / "v.mp4"), *TINY]) == 2
-    assert "size=100000" in capsys.readouterr().err and time.time() - start < 5
+    assert "--px: 100000 is not allowed" in capsys.readouterr().err and time.time() - start < 5
 
 
 def test_video_names_the_choices_of_an_unknown_agent_and_never_suggests_pickle(tmp_path, capsys):

@@ -100,7 +100,9 @@ def test_a_space_file_reads_ranges_and_choices(tmp_path):
     )
     names = [d.name for d in space_from_toml(path)]
     assert names == ["containment", "rho[0]", "bound"]
-    config = with_values(BASE, {"rho[0]": 0.4, "env.sonar_filter": 3})
+    config = with_values(
+        BASE.replace(env=EnvConfig(size=6, n_mines=2, noise="sonar_gauss=0.5")), {"rho[0]": 0.4, "env.sonar_filter": 3}
+    )
     assert config.params["rho"][0] == 0.4 and config.params["rho"][1:] == (0.2, 0.75)
     assert config.env.sonar_filter == 3
 
