@@ -804,8 +804,8 @@ cdef class Kernel:
         if q_new != q_new:  # an input not in the kernel's form: convert it, or raise naming what is wrong
             state = self.checker.state(state, "state")
             action = self.checker.action(action, "action")
+            next_state = self.checker.state(next_state, "next_state")
             if not done:
-                next_state = self.checker.state(next_state, "next_state")
                 if self.sarsa:
                     next_action = self.checker.action(next_action, "next_action")
                 elif not self.continuous:
@@ -945,6 +945,8 @@ cdef class Kernel:
                              "reserve and bind first")
         if not self.load_state(state, self.x1) or not self.load_action(action, self.x2, &a):
             return float("nan")
+        if done and not load_unit_vector(next_state, self.y1, self.state_dim):
+            return float("nan")  # not read at a terminal step, but a wrong one is still the caller's mistake
         q = 0.0
         if not (done and self.terminal_direct):
             q = self.q_coded(self.x1, self.x2, a)

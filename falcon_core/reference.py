@@ -76,6 +76,8 @@ class Reference:
         p = self.params
         x1, x2 = self._state(state, "state"), self._action(action, "action")
         reward = self.inputs.reward(reward)
+        if done:  # not read at a terminal step, but a wrong one is still the caller's mistake
+            self.inputs.state(next_state, "next_state")
         if done and p.terminal == "direct":
             q_new = reward
         else:

@@ -147,11 +147,13 @@ class TDFalcon(DiscreteAgent):
         time-out, a failure), and an ordinary TD step from ``next_state`` and ``next_mask`` under
         ``timeout="bootstrap"``. SARSA needs ``next_action``.
         """
-        done = check_flag("terminated", terminated) or (check_flag("truncated", truncated) and self._timeout_ends)
+        if terminated is not True and terminated is not False:  # the check only where it is not a plain bool
+            terminated = check_flag("terminated", terminated)
+        if truncated is not True and truncated is not False:
+            truncated = check_flag("truncated", truncated)
+        done = terminated or (truncated and self._timeout_ends)
         if self._sarsa and next_action is None and not done:
             raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
-        if done:  # not read at a terminal step, but still the caller's next observation: a wrong one is a bug
-            self.inputs.state(next_state, "next_state")
         if self.continuous and next_mask is not None:
             check_no_exclusion("next_mask", next_mask)
         return self._backend.learn(state, action, reward, next_state, done, next_mask, next_action)

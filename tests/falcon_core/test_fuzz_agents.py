@@ -125,7 +125,8 @@ def damaged(source, target, how, draw):
         dtype = draw(st.sampled_from([np.float64, np.float32, np.int64, np.uint8, np.bool_, "U2"]))
         fill = draw(st.sampled_from([0, 1, 7, -1, float("nan"), 0.5]))
         try:
-            content[name] = np.full(shape, fill).astype(dtype)
+            with np.errstate(invalid="ignore"):  # NaN into an integer array is damage too
+                content[name] = np.full(shape, fill).astype(dtype)
         except (ValueError, OverflowError):
             content[name] = np.zeros(shape, dtype=dtype)
     content["header"] = np.array(json.dumps(header))
