@@ -26,7 +26,7 @@ OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (
 #: what a frame shows, in words (for a page that shows the frames)
 LEGEND = (
     "The learning curve: the mean success rate per block of trials over the runs, with its 95% band.",
-    "A video frame: the field's cells on a light grid, mines as dark discs, the target as a green disc, the vehicle "
+    "A video frame: the field's cells on a light grid, mines as dark discs, the target as a green square, the vehicle "
     "as a blue disc with its heading as a line and its path as a light blue trail.",
     "Sonar rays run from the vehicle to what they hit, coloured from green (far) to red (touching); under sensor "
     "noise the true ray is thin and grey and the reading is drawn in colour with a dot where it puts the obstacle.",
