@@ -167,8 +167,16 @@ def env_costs(repeats: int) -> dict:
     for name, env in (
         ("noisy", MinefieldEnv(noise="sonar_gauss=0.5")),
         ("noisy_filtered", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter=3)),
-    ):  # the sensor noise and the sonar filter, on the discrete world
-        out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
+        ("noisy_map", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter="map")),
+        ("continuous_noisy", MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5")),
+        ("continuous_noisy_map", MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5", sonar_filter="map")),
+    ):  # the sensor noise and the sonar filters (line and map), measured side by side
+        step = stepper(env, np.random.default_rng(0))
+        for _ in range(20 * repeats):  # the grid world's map keeps each pose's ray geometry: measured warm
+            step()
+        out[f"{name}_step_us"] = median_us(step, repeats)
+    for world in ("", "continuous_"):
+        out[f"{world}map_filter_us"] = out[f"{world}noisy_map_step_us"] - out[f"{world}noisy_step_us"]
     return out
 
 

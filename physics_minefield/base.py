@@ -15,8 +15,9 @@ import numpy as np
 from physics_minefield.errors import Integer, MinefieldError, OneOf, check
 from physics_minefield.filtering import RayFilter
 from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
+from physics_minefield.mapping import OccupancyMap
 from physics_minefield.noise import noisy_distances, parse_noise
-from physics_minefield.world import MINE, WALL, MinefieldWorld
+from physics_minefield.world import MINE, MINE_RADIUS, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
 DEFAULT_MAX_STEPS = 30  # decisions before a time-out, as in the paper
@@ -53,20 +54,27 @@ class MinefieldBase(gym.Env):
         reward_scheme: str,
         noise: str,
         frame_size: int,
-        sonar_filter: int = 1,
+        sonar_filter: int | str = 1,
     ) -> None:
         check_field(size, n_mines)
         self.size, self.n_mines = size, n_mines
         self.max_steps = check("max_steps", DEFAULT_MAX_STEPS if max_steps is None else max_steps, Integer(1))
         self.reward_scheme = check("reward_scheme", reward_scheme, OneOf(("delayed", "immediate")))
         self.noise = parse_noise(noise)
-        self.sonar_filter = check("sonar_filter", sonar_filter, Integer(1, 100))
-        if self.sonar_filter > 1 and not any(model.name.startswith("sonar_") for model in self.noise):
+        if sonar_filter != "map" and not Integer(1, 100).accepts(sonar_filter):
             raise MinefieldError(
-                f"sonar_filter={sonar_filter} has no effect without sonar noise: it averages noisy readings; "
+                f"sonar_filter={sonar_filter!r} is not allowed: expected an integer in [1, 100] (the line filter's "
+                "readings) or 'map' (the occupancy-grid filter)"
+            )
+        self.sonar_filter = sonar_filter
+        if sonar_filter != 1 and not any(model.kind.acts_on == "sonar" for model in self.noise):
+            raise MinefieldError(
+                f"sonar_filter={sonar_filter!r} has no effect without sonar noise: it filters noisy readings; "
                 "give noise='sonar_gauss=...' (or another sonar model), or leave sonar_filter at 1"
             )
-        self._ray_filter = RayFilter(self.sonar_filter)
+        self._ray_filter: RayFilter | OccupancyMap = (
+            OccupancyMap(size, n_mines, MINE_RADIUS, self.noise) if sonar_filter == "map" else RayFilter(sonar_filter)
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise MinefieldError(f"render_mode={render_mode!r} is not allowed: expected None or 'rgb_array'")
         self.render_mode = render_mode
@@ -104,7 +112,7 @@ class MinefieldBase(gym.Env):
         else:
             self.layout = draw_layout(self.np_random, self.size, self.n_mines)
         self.world.set_field(self.layout.mines, self.layout.vehicle)
-        self._ray_filter.clear()
+        self._ray_filter.clear((self.layout.vehicle, self.layout.target))
         self._start()
         self.steps, self.outcome = 0, None
         self.trail = [self.world.position]
@@ -195,12 +203,12 @@ class MinefieldBase(gym.Env):
         """Set ``_sonar``, ``_sonar_ends`` (``_sensed_ends`` under noise) and ``_bearing`` from the world."""
         raise NotImplementedError
 
-    def _noisy(self, directions: Sequence[tuple[float, float]], distances: list[float]) -> list[float]:
-        """The ray distances as the noisy sonar reports them, through the sonar filter."""
+    def _noisy(self, directions: Sequence[tuple[float, float]], distances: list[float], limit: float) -> list[float]:
+        """The ray distances as the noisy sonar reports them, through the sonar filter (``limit``: the range)."""
         noisy = noisy_distances(self.noise, distances, self.noise_random)
         if not any(model.level for model in self.noise):
             return noisy  # level 0 stays exactly the noiseless environment
-        return self._ray_filter(self.world.position, directions, noisy)
+        return self._ray_filter(self.world.position, directions, noisy, limit)
 
     def _sensed(self, directions: list, noisy: list[float], limit: float) -> list:
         """Where noisy ray distances put the obstacles (``directions`` one move or cell long each; a dropped-out
@@ -275,4 +283,7 @@ class MinefieldBase(gym.Env):
             trail=tuple(self.trail),
             hud=hud,
             outcome=self.outcome,
+            occupancy=tuple(map(tuple, self._ray_filter.occupancy.tolist()))
+            if isinstance(self._ray_filter, OccupancyMap)
+            else (),
         )

@@ -116,7 +116,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         target_radius: float = 0.5,
         noise: str = "",
         frame_size: int = 512,
-        sonar_filter: int = 1,
+        sonar_filter: int | str = 1,
     ) -> None:
         super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
         self.controller = check("controller", controller, OneOf(("steering", "moves")))
@@ -222,7 +222,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle
         self._sensed_ends = None
         if self.noise:
-            distances = self._noisy(directions, distances)
+            distances = self._noisy(directions, distances, self.sonar_range)
             self._sensed_ends = self._sensed(directions, distances, self.sonar_range)
             relative += bearing_shift(self.noise, self.noise_random) * FLIP_ANGLE[self.bearing]
         floor = 1.0 / self.sonar_range  # the reading at the longest range; a dropped-out ray reads 0

@@ -121,7 +121,7 @@ class MinefieldEnv(MinefieldBase):
         sonar_mode: str = "grid",
         frame_size: int = 512,
         noise: str = "",
-        sonar_filter: int = 1,
+        sonar_filter: int | str = 1,
     ) -> None:
         super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
         self.sonar_mode = check("sonar_mode", sonar_mode, OneOf(("grid", "continuous")))
@@ -167,7 +167,7 @@ class MinefieldEnv(MinefieldBase):
         relative = bearing_octant(self.cell, self.layout.target, self.heading)
         self._sensed_ends = None
         if self.noise:
-            distances = self._noisy(directions, distances)
+            distances = self._noisy(directions, distances, self._sonar_range)
             self._sensed_ends = self._sensed(list(directions), distances, self._sonar_range)
             if relative is not None:
                 relative = (relative + bearing_shift(self.noise, self.noise_random)) % 8

@@ -24,14 +24,19 @@ class RayFilter:
         self.length = length
         self._lines: dict[tuple[float, float], tuple[tuple[float, float], list[float]]] = {}
 
-    def clear(self) -> None:
-        """Forget every line (a new field)."""
+    def clear(self, free: Sequence[tuple[float, float]] = ()) -> None:
+        """Forget every line (a new field; the cells known free say nothing to a line filter)."""
         self._lines = {}
 
     def __call__(
-        self, position: tuple[float, float], directions: Sequence[tuple[float, float]], distances: Sequence[float]
+        self,
+        position: tuple[float, float],
+        directions: Sequence[tuple[float, float]],
+        distances: Sequence[float],
+        limit: float = math.inf,
     ) -> list[float]:
-        """The filtered distances (in moves) of the rays cast from ``position`` along ``directions`` (one move each)."""
+        """The filtered distances (in moves) of the rays cast from ``position`` along ``directions`` (one move each);
+        ``limit``, the sensor's range, changes nothing here."""
         if self.length == 1:
             return list(distances)
         x, y = position

@@ -22,19 +22,105 @@ model at level 0 draws nothing, so level 0 is exactly the noiseless environment.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from physics_minefield.errors import MinefieldError
 
-MODELS = {
-    "sonar_gauss": (0.0, None),
-    "sonar_mult": (0.0, None),
-    "sonar_dropout": (0.0, 1.0),
-    "sonar_echo": (0.0, 1.0),
-    "bearing_flip": (0.0, 1.0),
+#: ``apply(distances, level, rng)`` -> noisy distances: one draw pattern a model, from the noise generator
+Apply = Callable[[np.ndarray, float, np.random.Generator], np.ndarray]
+#: ``likelihood(readings, distances, level)`` -> p(reading | true distance), element by element (readings and
+#: distances broadcast, as an (R, 1) column of readings against (R, K) hypotheses): a density where readings
+#: are spread, the probability of the reading where they are not (a dropout's ``inf``, the 0 that Gaussian
+#: noise clips to, an exact reading)
+Likelihood = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+EXACT = 1e-9  # moves: a reading this close to a distance is that distance (a reading no noise moved)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What a named noise model is: the levels it takes, what it acts on, its draws, and (for a sonar model)
+    the likelihood of a reading given the true distance, which the map filter needs."""
+
+    low: float
+    high: float | None
+    acts_on: str  # "sonar" (ray distances, in moves) or "bearing"
+    apply: Apply | None = None  # sonar models: the noisy distances
+    likelihood: Likelihood | None = None  # sonar models: p(reading | distance); None: the map filter refuses it
+
+
+def _gauss(d: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    return np.maximum(d + sigma * rng.standard_normal(d.size), 0.0)
+
+
+def _gauss_likelihood(z: np.ndarray, d: np.ndarray, sigma: float) -> np.ndarray:
+    z, d = np.broadcast_arrays(z, d)
+    out = np.exp(-0.5 * ((z - d) / sigma) ** 2) / (sigma * math.sqrt(2.0 * math.pi))
+    clipped = z <= 0.0  # every draw below 0 was clipped to 0: the mass below, P(N(0, 1) < -d / sigma)
+    if clipped.any():
+        out[clipped] = [0.5 * math.erfc(v / (sigma * math.sqrt(2.0))) for v in d[clipped]]
+    return out
+
+
+def _mult(d: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    return d * np.exp(sigma * rng.standard_normal(d.size))
+
+
+def _mult_likelihood(z: np.ndarray, d: np.ndarray, sigma: float) -> np.ndarray:
+    z, d = np.broadcast_arrays(z, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.exp(-0.5 * ((np.log(z) - np.log(d)) / sigma) ** 2) / (z * sigma * math.sqrt(2.0 * math.pi))
+    return np.where((z > 0.0) & np.isfinite(z) & (d > 0.0), out, 0.0)
+
+
+def _dropout(d: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
+    return np.where(rng.random(d.size) < p, np.inf, d)
+
+
+def _dropout_likelihood(z: np.ndarray, d: np.ndarray, p: float) -> np.ndarray:
+    z, d = np.broadcast_arrays(z, d)
+    exact = np.where(np.abs(d - z) <= EXACT, 1.0 - p, 0.0)
+    return np.where(z == np.inf, p, exact)  # a ray that saw nothing says nothing about where the obstacle is
+
+
+def _echo(d: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
+    hit = rng.random(d.size) < p
+    return np.where(hit, rng.random(d.size) * d, d)
+
+
+def _echo_likelihood(z: np.ndarray, d: np.ndarray, p: float) -> np.ndarray:
+    z, d = np.broadcast_arrays(z, d)
+    exact = np.where(np.abs(d - z) <= EXACT, 1.0 - p, 0.0)  # the true echo, as a probability
+    with np.errstate(divide="ignore"):
+        spurious = np.where((z >= 0.0) & (z < d), p / d, 0.0)  # u * d, u ~ U(0, 1): a density on [0, d)
+    return exact + spurious
+
+
+#: the registered models by name; ``register_noise`` adds one
+MODELS: dict[str, Kind] = {
+    "sonar_gauss": Kind(0.0, None, "sonar", _gauss, _gauss_likelihood),
+    "sonar_mult": Kind(0.0, None, "sonar", _mult, _mult_likelihood),
+    "sonar_dropout": Kind(0.0, 1.0, "sonar", _dropout, _dropout_likelihood),
+    "sonar_echo": Kind(0.0, 1.0, "sonar", _echo, _echo_likelihood),
+    "bearing_flip": Kind(0.0, 1.0, "bearing"),
 }
+
+
+def register_noise(name: str, kind: Kind) -> None:
+    """Add a sonar noise model under ``name`` (usable in every noise spec from then on); a bearing model is
+    the package's own, and a name is registered once."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise MinefieldError(f"name={name!r} is not allowed: expected a name such as 'sonar_bias'")
+    if name in MODELS:
+        raise MinefieldError(f"name={name!r} is not allowed: a noise model of that name is registered already")
+    if kind.acts_on != "sonar" or kind.apply is None:
+        raise MinefieldError(
+            f"kind={kind!r} is not allowed: a registered model acts on the sonar (acts_on='sonar') and has an apply"
+        )
+    MODELS[name] = kind
 
 
 @dataclass(frozen=True)
@@ -43,6 +129,11 @@ class NoiseModel:
 
     name: str
     level: float
+
+    @property
+    def kind(self) -> Kind:
+        """The registered model of this name."""
+        return MODELS[self.name]
 
 
 def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
@@ -61,7 +152,7 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
             level = float(value)
         except ValueError:
             raise MinefieldError(f"noise {name}={value!r} is not allowed: expected a number") from None
-        low, high = MODELS[name]
+        low, high = MODELS[name].low, MODELS[name].high
         if not np.isfinite(level) or level < low or (high is not None and level > high):
             allowed = f"a finite level >= {low}" if high is None else f"a level in [{low}, {high}]"
             raise MinefieldError(f"noise {name}={value.strip()} is not allowed: expected {allowed}")
@@ -72,20 +163,11 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
 
 
 def noisy_distances(models: tuple[NoiseModel, ...], distances: list[float], rng: np.random.Generator) -> list[float]:
-    """Apply the sonar models to ray distances (in moves)."""
+    """Apply the sonar models to ray distances (in moves), in the order the spec gives them."""
     d = np.asarray(distances, dtype=np.float64)
     for model in models:
-        if model.level == 0.0 or not model.name.startswith("sonar_"):
-            continue
-        if model.name == "sonar_gauss":
-            d = np.maximum(d + model.level * rng.standard_normal(d.size), 0.0)
-        elif model.name == "sonar_mult":
-            d = d * np.exp(model.level * rng.standard_normal(d.size))
-        elif model.name == "sonar_dropout":
-            d = np.where(rng.random(d.size) < model.level, np.inf, d)
-        elif model.name == "sonar_echo":
-            hit = rng.random(d.size) < model.level
-            d = np.where(hit, rng.random(d.size) * d, d)
+        if model.level != 0.0 and model.kind.acts_on == "sonar":
+            d = model.kind.apply(d, model.level, rng)
     return d.tolist()
 
 

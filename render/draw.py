@@ -20,6 +20,7 @@ TARGET = (40, 170, 80)
 VEHICLE = (30, 90, 230)  # kept unique in the frame so a test can find the vehicle
 TRAIL = (120, 150, 220)
 TRUE_RAY = (150, 150, 150)  # the physical ray under a noisy sensor
+MAP_SHADE = (214, 96, 60)  # a cell the map filter is sure holds a mine (its ground shaded by the probability)
 HUD_BACKGROUND = (30, 30, 36)
 HUD_TEXT = (240, 240, 240)
 OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
@@ -30,6 +31,8 @@ LEGEND = (
     "as a blue disc with its heading as a line and its path as a light blue trail.",
     "Sonar rays run from the vehicle to what they hit, coloured from green (far) to red (touching); under sensor "
     "noise the true ray is thin and grey and the reading is drawn in colour with a dot where it puts the obstacle.",
+    "Behind the map filter, each cell's ground is shaded by the map's probability that it holds a mine: "
+    "unshaded where it is known free, orange where a mine is all but certain.",
     "The band on top names the episode and the step; an episode ends on a card with its outcome: SUCCESS in green, "
     "MINE in red, TIMEOUT in amber.",
 )
@@ -101,6 +104,8 @@ def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
         raise RenderError(f"size={problem}")
     g = Geometry(scene.size, size)
     frame = _static_layer(scene.size, tuple(scene.mines), scene.mine_radius, scene.target, size).copy()
+    if scene.occupancy:
+        _shade_map(frame, scene.occupancy, g)
     if len(scene.trail) > 1:
         points = np.array([g.point(p) for p in scene.trail], dtype=np.int32).reshape(-1, 1, 2)
         cv2.polylines(frame, [points], False, TRAIL, max(1, size // 256), cv2.LINE_AA, _SHIFT)
@@ -132,6 +137,17 @@ def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
     if scene.outcome is not None:
         _banner(frame, scene.outcome.upper(), OUTCOME_COLOURS.get(scene.outcome, HUD_TEXT))
     return frame
+
+
+def _shade_map(frame: np.ndarray, occupancy: tuple, g: Geometry) -> None:
+    """Shade each cell's free ground by its P(mine): background where it is known free, MAP_SHADE at 1."""
+    x0, y0, width = int(round(g.left)), int(round(g.top)), int(round(g.field_px))
+    shade = cv2.resize(np.asarray(occupancy, dtype=np.float32), (width, width), interpolation=cv2.INTER_NEAREST)
+    region = frame[y0 : y0 + width, x0 : x0 + width]
+    shade = shade[: region.shape[0], : region.shape[1], None]
+    ground = np.all(region == BACKGROUND, axis=2, keepdims=True)  # grid lines, mines and target stay as drawn
+    blended = region * (1.0 - shade) + np.array(MAP_SHADE, dtype=np.float32) * shade
+    np.copyto(region, blended.astype(np.uint8), where=ground)
 
 
 def end_card(scene: Scene, size: int, text: str) -> np.ndarray:

@@ -49,6 +49,7 @@ class Scene:
     trail: tuple[Point, ...] = ()
     hud: str = ""
     outcome: str | None = None
+    occupancy: tuple[tuple[float, ...], ...] = ()  # P(mine) of every cell (row y, column x), a map filter's; ()
 
 
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:

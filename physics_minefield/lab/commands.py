@@ -146,7 +146,7 @@ def sweep(args: argparse.Namespace) -> None:
     if args.baselines and "ppo" not in agents:
         agents += ("ppo",)
     defaults = SWEEP
-    if (args.sonar_filter or 1) > 1:  # the filter acts on the swept model; its clean base is that model at level 0
+    if args.sonar_filter not in (None, 1):  # the filter acts on the swept model; its clean base: that model at 0
         defaults = {**SWEEP, "env": {"noise": f"{args.noise_model}=0"}}
     rows = noise_sweep(
         args.out,

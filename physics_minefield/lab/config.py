@@ -73,7 +73,11 @@ class EnvConfig:
     max_steps: int = option("decisions before a time-out, >= 1", 30)
     reward_scheme: str = option("reward scheme", "delayed", "reward", ("delayed", "immediate"))
     noise: str = option("sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1 ('': none)", "")
-    sonar_filter: int = option("under noise, each ray reports the mean of its last N readings along the same line", 1)
+    sonar_filter: int | str = option(
+        "under sonar noise: N, each ray reports the mean of its last N readings along the same line; or map, "
+        "an occupancy grid of the field (a Bayes filter) reports each ray's most probable obstacle",
+        1,
+    )
     sonar_mode: str | None = option("discrete world: sonar readings in whole moves or not", None, "sonar", SONARS)
     controller: str | None = option("continuous world: a steering angle or the five moves", None, None, CONTROLLERS)
     bearing: str | None = option("continuous world: 8 or 16 sectors, or (sin, cos)", None, None, BEARINGS)

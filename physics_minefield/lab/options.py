@@ -133,10 +133,13 @@ def param(text: str) -> tuple[str, object]:
 
 # ------------------------------------------------------------------------------- options from fields
 def field_type(f: dataclasses.Field) -> Callable[[str], object]:
-    """The argument type of a generated option, read from the field's annotation."""
+    """The argument type of a generated option, read from the field's annotation (``int | str``: a whole
+    number, else the word, for the environment to check)."""
     kind = str(f.type)
     if "bool" in kind:
         return boolean
+    if kind == "int | str":
+        return lambda text: int(text) if text.strip().lstrip("-").isdigit() else text
     return int if "int" in kind else float if "float" in kind else str
 
 

@@ -55,7 +55,9 @@ def settings(config: ExperimentConfig, measures: bool = True) -> str:
     env = config.env
     world = WORLDS[env.kind] + (f", {env.controller or 'steering'}" if env.kind == "continuous" else "")
     noise = f"sensor noise `{env.noise}`" if env.noise else "noiseless sensors"
-    if env.sonar_filter > 1:
+    if env.sonar_filter == "map":
+        noise += " behind the map filter (an occupancy grid of the field)"
+    elif env.sonar_filter != 1:
         noise += f" behind a line filter of {env.sonar_filter} readings"
     preset = config.resolved.get("preset")
     return (

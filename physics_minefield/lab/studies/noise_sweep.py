@@ -52,7 +52,7 @@ def _file_label(label: str) -> str:
     return label.replace(":", "-")
 
 
-def _noise(model: str, level: float, sonar_filter: int) -> str:
+def _noise(model: str, level: float, sonar_filter: int | str) -> str:
     """The noise spec of one level; level 0 is no noise, written as the model at 0 when a sonar filter is on (the
     noiseless environment: a level-0 model draws nothing, and the filter of a clean sensor changes nothing)."""
     return "" if level == 0 and sonar_filter == 1 else f"{model}={level:g}"
@@ -96,7 +96,7 @@ def noise_sweep(
         raise ParameterError(f"test_episodes={test_episodes!r} is not allowed: expected an integer >= 1")
     if len(set(levels)) != len(levels):
         raise ParameterError(f"levels={tuple(levels)!r} is not allowed: a level is given twice; give each level once")
-    low, high = MODELS[model]
+    low, high = MODELS[model].low, MODELS[model].high
     for level in levels:
         if not np.isfinite(level) or level < low or (high is not None and level > high):
             allowed = f"finite values >= {low}" if high is None else f"values in [{low}, {high}]"
