@@ -169,7 +169,10 @@ def env_costs(repeats: int) -> dict:
         ("noisy_filtered", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter=3)),
         ("noisy_map", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter="map")),
         ("continuous_noisy", MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5")),
-        ("continuous_noisy_map", MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5", sonar_filter="map")),
+        (
+            "continuous_noisy_map",
+            MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5", sonar_filter="map"),
+        ),
     ):  # the sensor noise and the sonar filters (line and map), measured side by side
         step = stepper(env, np.random.default_rng(0))
         for _ in range(20 * repeats):  # the grid world's map keeps each pose's ray geometry: measured warm
