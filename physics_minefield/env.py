@@ -78,7 +78,8 @@ class MinefieldEnv(MinefieldBase):
     ``render_mode`` (None or "rgb_array"), ``frame_size`` (pixels, default 512),
     ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none),
     ``sonar_filter`` (1-100, default 1: under noise, each ray reports the mean of its last
-    ``sonar_filter`` readings along the same line, see ``physics_minefield.filtering``).
+    ``sonar_filter`` readings along the same line, see ``physics_minefield.filtering``; or
+    ``"map"``: an occupancy grid of the field, see ``physics_minefield.mapping``).
 
     ## Info
     ``action_mask`` (5 values, int8 as ``action_space.sample(mask=...)`` wants them; after a

@@ -26,7 +26,7 @@ from physics_minefield.lab.names import SONAR
 from physics_minefield.lab.rollout import Episode
 from physics_minefield.lab.trials import play_stage, trial_record
 
-DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO"}
+DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO", "recurrent-ppo": "RecurrentPPO"}
 INSTALL = (
     "the deep-RL baselines need the 'baselines' extra: install a CPU build of torch first (the CPU command of "
     "pytorch.org's install selector), then pip install '.[baselines]'"
@@ -91,8 +91,11 @@ def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int)
 class PolicyAgent:
     """A trained Stable-Baselines3 model behind the verbs the lab's evaluation and recording use."""
 
-    def __init__(self, model: object, masked: bool, state_dim: int) -> None:
+    def __init__(self, model: object, masked: bool, state_dim: int, recurrent: bool = False) -> None:
         self.model = model
+        self.recurrent = recurrent  # an LSTM policy: its state is carried from step to step within an episode
+        self._memory: object = None
+        self._episode_start = True
         space = model.action_space
         self.box = None if isinstance(space, gym.spaces.Discrete) else (space.low, space.high)
         self.masked = masked
@@ -115,12 +118,22 @@ class PolicyAgent:
         """
         if self.masked:
             action, _ = self.model.predict(state, deterministic=not explore, action_masks=mask)
+        elif self.recurrent:
+            start = np.array([self._episode_start])
+            action, self._memory = self.model.predict(
+                state, state=self._memory, episode_start=start, deterministic=not explore
+            )
+            self._episode_start = False
         else:
             action, _ = self.model.predict(state, deterministic=not explore)
         if self.box is None:
             return int(action)
         low, high = self.box
         return np.clip((np.asarray(action, dtype=np.float64) - low) / (high - low), 0.0, 1.0)
+
+    def begin_episode(self) -> None:
+        """A new episode: a recurrent policy starts from an empty memory."""
+        self._memory, self._episode_start = None, True
 
     def save(self, path: object) -> None:
         """Save the policy's weights as a ``.npz`` (arrays and a JSON header, no pickle)."""
@@ -134,17 +147,20 @@ class PolicyAgent:
 
 
 def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], PolicyAgent]:
-    """Train PPO, DQN or MaskablePPO (default settings) for ``config.trials`` episodes; the records and the policy."""
+    """Train PPO, DQN, MaskablePPO or RecurrentPPO (PPO with an LSTM policy; default settings) for
+    ``config.trials`` episodes; the records and the policy."""
     require_baselines()
-    from sb3_contrib import MaskablePPO
+    from sb3_contrib import MaskablePPO, RecurrentPPO
     from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.logger import Logger
 
-    algorithm = {"ppo": PPO, "dqn": DQN, "maskable-ppo": MaskablePPO}[config.agent]
+    algorithm = {"ppo": PPO, "dqn": DQN, "maskable-ppo": MaskablePPO, "recurrent-ppo": RecurrentPPO}[config.agent]
+    policy = "MlpLstmPolicy" if config.agent == "recurrent-ppo" else "MlpPolicy"
     timed = TimedEnv(make_env(config))
-    model = algorithm("MlpPolicy", timed, seed=env_seed, verbose=0, device="cpu")
+    model = algorithm(policy, timed, seed=env_seed, verbose=0, device="cpu")
     model.set_logger(Logger(None, []))  # no log folder: the library's default makes one in the temp folder per run
-    agent = PolicyAgent(model, config.agent == "maskable-ppo", int(timed.observation_space.shape[0]))
+    width = int(timed.observation_space.shape[0])
+    agent = PolicyAgent(model, config.agent == "maskable-ppo", width, recurrent=config.agent == "recurrent-ppo")
     recorder = _episode_recorder(config.trials, run, timed, agent.n_nodes)
     model.learn(total_timesteps=config.trials * config.env.max_steps, callback=recorder)
     return recorder.records, agent

@@ -18,7 +18,7 @@ from falcon_core.errors import check_choice, check_int
 from falcon_core.presets import default_preset, preset_values
 
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
-DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo")  # Stable-Baselines3's (the 'baselines' extra)
+DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo", "recurrent-ppo")  # Stable-Baselines3's and sb3-contrib's
 BASELINES = (*DEEP_BASELINES, "scripted")  # the deep-RL baselines and a rule
 MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
 #: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
@@ -145,7 +145,7 @@ class ExperimentConfig:
         check_int("block", self.block, 1)
         check_int("evaluation_episodes", self.evaluation_episodes, 0)
         object.__setattr__(self, "params", dict(self.params))
-        if self.agent not in ("da", "ppo", "scripted") and self.env.steering:
+        if self.agent not in ("da", "ppo", "recurrent-ppo", "scripted") and self.env.steering:
             raise ParameterError(
                 f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
                 "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"

@@ -196,7 +196,8 @@ def experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: b
         group.add_argument(
             "--agent",
             choices=AGENTS + BASELINES,
-            help=f"da, ae or bp; or a baseline: ppo, dqn, maskable-ppo, scripted (default {defaults['agent']})",
+            help="da, ae or bp; or a baseline: ppo, dqn, maskable-ppo, recurrent-ppo (an LSTM policy), scripted "
+            f"(default {defaults['agent']})",
         )
     group.add_argument("--trials", type=positive, help=f"trials a run (default {defaults['trials']})")
     group.add_argument("--runs", type=positive, help=f"independent runs (default {defaults['runs']})")

@@ -49,6 +49,9 @@ def play(
     agent's own ``timeout`` setting decides whether it ends the episode; SARSA chooses the next
     action at a time-out only when the agent bootstraps there.
     """
+    begin = getattr(agent, "begin_episode", None)  # an agent with a memory of the episode starts it afresh
+    if begin is not None:
+        begin()
     params = getattr(agent, "params", None)
     sarsa = learn and getattr(params, "td_rule", "q") == "sarsa"
     bootstrapped = getattr(params, "timeout", "terminal") == "bootstrap"

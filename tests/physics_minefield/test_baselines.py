@@ -135,3 +135,28 @@ def test_ppo_trains_on_continuous_steering_and_leaves_no_log_folder_behind(tmp_p
     assert main([*args, "--evaluation-episodes", "3", "--out", str(out), "--quiet"]) == 0
     assert len((out / "trials.csv").read_text().splitlines()) == 1 + 6
     assert list(temp.iterdir()) == []
+
+
+@pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
+def test_recurrent_ppo_carries_its_memory_within_an_episode_and_starts_each_episode_afresh(tmp_path):
+    """The learned-memory anchor (an LSTM policy): the lab trains it, and its greedy episodes thread the LSTM state
+    from step to step and clear it when an episode starts (the episode loop's begin_episode)."""
+    from physics_minefield.lab.baselines import train_deep
+    from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+    from physics_minefield.lab.evaluation import greedy_evaluation
+
+    config = ExperimentConfig(agent="recurrent-ppo", trials=3, evaluation_episodes=2, env=EnvConfig(size=6, n_mines=2))
+    records, agent = train_deep(config, 0, 0)
+    assert len(records) == 3 and agent.recurrent
+    seen = []
+    original = agent.model.predict
+
+    def predict(observation, state=None, episode_start=None, deterministic=False):
+        seen.append((state is None, bool(episode_start[0])))
+        return original(observation, state=state, episode_start=episode_start, deterministic=deterministic)
+
+    agent.model.predict = predict
+    greedy_evaluation(agent, config, 2, seed=0)
+    starts = [i for i, (_, start) in enumerate(seen) if start]
+    assert len(starts) == 2 and starts[0] == 0  # one fresh start per episode
+    assert all(empty for empty, start in seen if start) and not any(empty for empty, start in seen if not start)
