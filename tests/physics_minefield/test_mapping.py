@@ -152,3 +152,18 @@ def test_a_video_behind_the_map_shades_the_cells_it_believes_hold_mines():
     shaded = np.any(frame != plain, axis=2).mean()
     assert 0.005 < shaded < 0.9  # some ground shaded, not the whole frame
     assert np.abs(frame.astype(int) - np.array(MAP_SHADE)).sum(axis=2).min() < 60  # a near-certain cell's colour
+
+
+def test_the_noise_sweep_sets_arms_behind_different_filters_side_by_side(tmp_path):
+    from physics_minefield.lab.studies.noise_sweep import agent_spec
+
+    assert agent_spec("da:noisy@map") == ("da", {"preset": "noisy"}, "map")
+    assert agent_spec("scripted@3") == ("scripted", {}, 3) and agent_spec("ae@none") == ("ae", {}, 1)
+    out = tmp_path / "sweep"
+    args = ["noise-sweep", "--agents", "da,da@map", "--levels", "0,1", "--runs", "1", "--trials", "20"]
+    assert run_main([*args, "--evaluation-episodes", "3", "--out", str(out), *TINY]) == 0
+    behind = json.loads((out / "da-map-1" / "config.json").read_text())["config"]["env"]
+    assert behind["sonar_filter"] == "map" and behind["noise"] == "sonar_gauss=1"
+    rows = (out / "sweep.csv").read_text().splitlines()
+    level0 = [r.split(",")[4:] for r in rows[1:] if r.split(",")[2] == "0.0"]
+    assert len(level0) == 2 and level0[0] == level0[1]  # at level 0 the map is the clean sensor: the same run

@@ -18,7 +18,7 @@ import numpy as np
 from falcon_core import ParameterError, load_agent
 from falcon_core.presets import preset_values
 from physics_minefield.lab.baselines import DEEP, require_baselines
-from physics_minefield.lab.config import AGENTS, BASELINES, EnvConfig, ExperimentConfig
+from physics_minefield.lab.config import AGENTS, BASELINES, ExperimentConfig
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
@@ -33,23 +33,32 @@ DEFAULT_TEST_EPISODES = 500  # greedy noisy test episodes of an agent trained cl
 SWEEP_COLUMNS = ("agent", "group", "level", "run", "success", "mine", "timeout", "nodes")
 
 
-def agent_spec(label: str) -> tuple[str, dict]:
-    """The agent and parameters a sweep label names: ``da``, ``ae``, ``bp``, a baseline, or ``da:PRESET``."""
-    agent, sep, preset = label.partition(":")
+def agent_spec(label: str) -> tuple[str, dict, int | str | None]:
+    """The agent, parameters and sonar filter a sweep label names: ``da``, ``ae``, ``bp``, a baseline, or
+    ``da:PRESET``, each optionally ``@FILTER`` (``@3``: the line filter of 3 readings, ``@map``, ``@none``; no
+    ``@``: the configuration's own filter), so that one sweep sets arms side by side behind different filters."""
+    name, at, behind = label.partition("@")
+    agent, sep, preset = name.partition(":")
     if agent not in AGENTS + BASELINES or (sep and agent not in ("da", "ae")):
         raise ParameterError(
             f"agents={label!r} is not allowed: expected da, ae, bp or a baseline ({', '.join(BASELINES)}), "
-            "or da:PRESET or ae:PRESET (a TD-FALCON preset)"
+            "or da:PRESET or ae:PRESET (a TD-FALCON preset), each optionally @3, @map or @none (a sonar filter)"
         )
-    if not sep:
-        return agent, {}
-    preset_values(preset)
-    return agent, {"preset": preset}
+    sonar_filter: int | str | None = None
+    if at:
+        sonar_filter = {"none": 1, "map": "map"}.get(behind, int(behind) if behind.isdigit() else behind)
+        if sonar_filter != "map" and not (isinstance(sonar_filter, int) and 1 <= sonar_filter <= 100):
+            raise ParameterError(
+                f"agents={label!r} is not allowed: the filter after @ is a number of readings in [1, 100], map or none"
+            )
+    if sep:
+        preset_values(preset)
+    return agent, ({"preset": preset} if sep else {}), sonar_filter
 
 
 def _file_label(label: str) -> str:
-    """A sweep label as part of a file or folder name (``da:noisy`` -> ``da-noisy``)."""
-    return label.replace(":", "-")
+    """A sweep label as part of a file or folder name (``da:noisy@map`` -> ``da-noisy-map``)."""
+    return label.replace(":", "-").replace("@", "-")
 
 
 def _noise(model: str, level: float, sonar_filter: int | str) -> str:
@@ -79,12 +88,12 @@ def noise_sweep(
     if protocol not in PROTOCOLS:
         raise ParameterError(f"protocol={protocol!r} is not allowed: expected one of {', '.join(PROTOCOLS)}")
     specs = {a: agent_spec(a) for a in agents}
-    untested = [a for a, (agent, _) in specs.items() if agent in BASELINES]
+    untested = [a for a, (agent, _, _) in specs.items() if agent in BASELINES]
     if untested and protocol != "train-noisy":
         raise ParameterError(
             f"agents={untested[0]!r} is not allowed with protocol={protocol!r}: the baselines run in train-noisy only"
         )
-    if any(agent in DEEP for agent, _ in specs.values()):
+    if any(agent in DEEP for agent, _, _ in specs.values()):
         require_baselines()
     if protocol == "train-noisy" and test_episodes is not None:
         raise ParameterError(
@@ -109,14 +118,18 @@ def noise_sweep(
         name = _file_label(name)
         return root / name if groups == (0,) else root / name / f"group-{g}"
 
-    def config_of(a: str, g: int) -> ExperimentConfig:
-        agent, params = specs[a]
-        return base.replace(agent=agent, params=params, seed_group=g)
+    def config_of(a: str, g: int, level: float | None = None) -> ExperimentConfig:
+        """Arm ``a`` in group ``g``: at a noise level, or (None) on the configuration's own sensor."""
+        agent, params, behind = specs[a]
+        sonar_filter = base.env.sonar_filter if behind is None else behind
+        noise = base.env.noise if level is None else _noise(model, level, sonar_filter)
+        env = dataclasses.replace(base.env, noise=noise, sonar_filter=sonar_filter if noise else 1)
+        return base.replace(agent=agent, params=params, seed_group=g, env=env)
 
     if protocol == "train-noisy":
         experiments = {
             f"{a} {level:g} [group {g}]": (
-                config_of(a, g).replace(env=_with_noise(base, _noise(model, level, base.env.sonar_filter))),
+                config_of(a, g, level),
                 folder(a, g, f"{a}-{level:g}"),
             )
             for a, g in cells
@@ -142,7 +155,7 @@ def noise_sweep(
                 if cell.exists() and not execution.force:
                     rows += [dict(r) for r in read_csv(cell)]
                     continue
-                noisy = config.replace(env=_with_noise(config, _noise(model, level, config.env.sonar_filter)))
+                noisy = config_of(a, g, level)
                 cell_rows = []
                 for run in range(config.runs):
                     agent = load_agent(str(trained_folder / f"agent-run{run}.npz"))
@@ -159,10 +172,6 @@ def noise_sweep(
     write_index(root, f"Noise sweep: {model}")
     _plot(rows, agents, levels, model, root, protocol)
     return rows
-
-
-def _with_noise(config: ExperimentConfig, noise: str) -> EnvConfig:
-    return dataclasses.replace(config.env, noise=noise)
 
 
 def _late_rates(folder: Path, run: int) -> dict:
