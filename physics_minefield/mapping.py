@@ -30,6 +30,11 @@ import numpy as np
 from physics_minefield.errors import MinefieldError
 from physics_minefield.noise import NoiseModel
 
+try:
+    from physics_minefield import _map_update as _compiled
+except ImportError:  # built without a compiler: the NumPy update serves alone (the same readings, slower)
+    _compiled = None
+
 #: a ray reports the nearest distance within which its posterior puts the first obstacle with at least this
 #: probability: a quantile that errs toward danger (chosen on seed group 0 against the most probable distance
 #: and the quantiles 0.1-0.35; docs/method.md)
@@ -54,6 +59,7 @@ class OccupancyMap:
                 "likelihood of a reading given the true distance (Kind.likelihood), which the map filter needs"
             )
         self.size, self.radius = size, mine_radius
+        self.compiled = True  # the compiled update when it is built (False: the NumPy reference, for its tests)
         self.prior = n_mines / max(size * size - 2, 1)
         ys, xs = np.divmod(np.arange(size * size), size)
         self._centres = np.stack([xs, ys], axis=1).astype(np.float64)  # cell (x, y) at index y * size + x
@@ -93,6 +99,15 @@ class OccupancyMap:
     def _update(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> list[float]:
         """One Bayes update per ray. ``slots`` (rays, K + 2): a free slot, the crossed cells (padded with free
         slots), then the certain wall; ``hits`` (rays, K + 1): the distance of each hypothesis."""
+        if _compiled is None or not self.compiled:
+            return self._update_numpy(slots, hits, z)
+        likelihood = np.ascontiguousarray(self.model.kind.likelihood(z[:, None], hits, self.model.level), dtype=float)
+        out = np.empty(z.size)
+        _compiled.update_rays(self.p, slots, hits, likelihood, DANGER_QUANTILE, out)
+        return np.where(np.isnan(out), z, out).tolist()  # a reading no hypothesis explains is left as read
+
+    def _update_numpy(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> list[float]:
+        """The update as array operations: the reference the compiled update is held to."""
         p = self.p[slots]
         before = np.cumprod(1.0 - p[:, :-1], axis=1)  # prod_{j<k} (1 - p_j) for each hypothesis k
         prior = p[:, 1:]
@@ -101,7 +116,7 @@ class OccupancyMap:
         if not total.all():  # a reading no hypothesis explains (out of the model): that ray is left as read
             out, explained = z.copy(), total[:, 0] > 0.0
             if explained.any():
-                out[explained] = self._update(slots[explained], hits[explained], z[explained])
+                out[explained] = self._update_numpy(slots[explained], hits[explained], z[explained])
             return out.tolist()
         post = weight / total
         earlier = np.cumsum(post, axis=1) - post  # sum_{k<j} post(k)

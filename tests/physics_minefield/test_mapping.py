@@ -2,8 +2,10 @@
 a known mine, the likelihoods it reads, and what it refuses."""
 
 import dataclasses
+import importlib.util
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -167,3 +169,28 @@ def test_the_noise_sweep_sets_arms_behind_different_filters_side_by_side(tmp_pat
     rows = (out / "sweep.csv").read_text().splitlines()
     level0 = [r.split(",")[4:] for r in rows[1:] if r.split(",")[2] == "0.0"]
     assert len(level0) == 2 and level0[0] == level0[1]  # at level 0 the map is the clean sensor: the same run
+
+
+@pytest.mark.skipif(
+    os.environ.get("FALCON_REQUIRE_KERNEL") != "1"
+    and importlib.util.find_spec("physics_minefield._map_update") is None,
+    reason="the map filter's compiled update is not built",
+)
+@pytest.mark.parametrize("cls", [MinefieldEnv, MinefieldContinuousEnv])
+@pytest.mark.parametrize("noise", ["sonar_gauss=1", "sonar_mult=0.3", "sonar_dropout=0.2", "sonar_echo=0.3"])
+def test_the_compiled_update_reads_and_maps_exactly_as_the_numpy_reference(cls, noise):
+    """Two environments, one on each update, stepped in lockstep: the same readings, maps equal to 1e-12."""
+    compiled, reference = cls(noise=noise, sonar_filter="map"), cls(noise=noise, sonar_filter="map")
+    reference.unwrapped._ray_filter.compiled = False
+    a, _ = compiled.reset(seed=2)
+    b, _ = reference.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(compiled._ray_filter.occupancy, reference._ray_filter.occupancy, rtol=0, atol=1e-12)
+        action = int(rng.integers(5)) if cls is MinefieldEnv else rng.uniform(-1, 1, 1).astype(np.float32)
+        a, _, ta, tr, _ = compiled.step(action)
+        b, *_ = reference.step(action)
+        if ta or tr:
+            a, _ = compiled.reset()
+            b, _ = reference.reset()
