@@ -105,6 +105,7 @@ class MinefieldEnv(MinefieldBase):
       (``speed_control=1``, ``noise=5``), ``sonar_filter`` above 1 without sonar noise refused
       (it would change nothing), unknown ``reset`` options refused, and the spec states the
       horizon (``max_episode_steps``) for the wrappers that read it there.
+      Then ``sonar_filter="map"``, the map filter (the default unchanged).
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)
