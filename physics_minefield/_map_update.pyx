@@ -8,11 +8,14 @@ cimport numpy as cnp
 
 cnp.import_array()
 
+cdef double ONE_MOVE = 1.0 + 1e-9  # a hypothesis this near is adjacent (the grid reading of 1)
+
 
 def update_rays(double[::1] p, const cnp.int64_t[:, ::1] slots, const double[:, ::1] hits,
-                const double[:, ::1] likelihood, double quantile, double[::1] out):
+                const double[:, ::1] likelihood, double quantile, double[::1] out, double[::1] adjacent):
     """Update ``p`` in place from one reading per ray and write each ray's reported distance to ``out`` (NaN
-    for a ray whose reading no hypothesis explains: that ray is left to the caller, and its cells unchanged).
+    for a ray whose reading no hypothesis explains: that ray is left to the caller, and its cells unchanged)
+    and its posterior probability that the first obstacle lies within one move to ``adjacent``.
 
     ``slots`` (rays, K + 2): a free slot, the K crossed cells (padded with free slots), the wall's slot;
     ``hits`` and ``likelihood`` (rays, K + 1): each hypothesis's distance and the reading's likelihood there.
@@ -35,12 +38,15 @@ def update_rays(double[::1] p, const cnp.int64_t[:, ::1] slots, const double[:, 
         earlier = 0.0
         cumulative = 0.0
         chosen = -1
+        adjacent[r] = 0.0
         for k in range(width):
             post = weight[k] / total
             if k < width - 1:  # a cell: its marginal; the wall's slot stays certain
                 p[slots[r, k + 1]] = post + p[slots[r, k + 1]] * earlier
             earlier += post
             cumulative += post
+            if hits[r, k] <= ONE_MOVE:
+                adjacent[r] += post
             if chosen < 0 and cumulative >= quantile:
                 chosen = k
         out[r] = hits[r, width - 1 if chosen < 0 else chosen]

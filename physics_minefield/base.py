@@ -15,7 +15,7 @@ import numpy as np
 from physics_minefield.errors import Integer, MinefieldError, OneOf, check
 from physics_minefield.filtering import RayFilter
 from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
-from physics_minefield.mapping import OccupancyMap
+from physics_minefield.mapping import ONE_MOVE, OccupancyMap
 from physics_minefield.noise import noisy_distances, parse_noise
 from physics_minefield.world import MINE, MINE_RADIUS, WALL, MinefieldWorld
 from render.scene import Ray, Scene
@@ -55,6 +55,7 @@ class MinefieldBase(gym.Env):
         noise: str,
         frame_size: int,
         sonar_filter: int | str = 1,
+        map_posterior: bool = False,
     ) -> None:
         check_field(size, n_mines)
         self.size, self.n_mines = size, n_mines
@@ -72,6 +73,15 @@ class MinefieldBase(gym.Env):
                 f"sonar_filter={sonar_filter!r} has no effect without sonar noise: it filters noisy readings; "
                 "give noise='sonar_gauss=...' (or another sonar model), or leave sonar_filter at 1"
             )
+        if not isinstance(map_posterior, (bool, np.bool_)):
+            raise MinefieldError(f"map_posterior={map_posterior!r} is not allowed: expected True or False")
+        if map_posterior and sonar_filter != "map":
+            raise MinefieldError(
+                f"map_posterior=True is not allowed with sonar_filter={sonar_filter!r}: it shows the map filter's "
+                "posterior; give sonar_filter='map'"
+            )
+        self.map_posterior = bool(map_posterior)
+        self._adjacent: list[float] = []  # each ray's posterior probability of an adjacent obstacle (map_posterior)
         self._ray_filter: RayFilter | OccupancyMap = (
             OccupancyMap(size, n_mines, MINE_RADIUS, self.noise) if sonar_filter == "map" else RayFilter(sonar_filter)
         )
@@ -207,8 +217,12 @@ class MinefieldBase(gym.Env):
         """The ray distances as the noisy sonar reports them, through the sonar filter (``limit``: the range)."""
         noisy = noisy_distances(self.noise, distances, self.noise_random)
         if not any(model.level for model in self.noise):
+            self._adjacent = [float(d <= ONE_MOVE) for d in noisy]  # exact readings: certain (map_posterior)
             return noisy  # level 0 stays exactly the noiseless environment
-        return self._ray_filter(self.world.position, directions, noisy, limit)
+        filtered = self._ray_filter(self.world.position, directions, noisy, limit)
+        if self.map_posterior:
+            self._adjacent = self._ray_filter.adjacent.tolist()
+        return filtered
 
     def _sensed(self, directions: list, noisy: list[float], limit: float) -> list:
         """Where noisy ray distances put the obstacles (``directions`` one move or cell long each; a dropped-out
@@ -237,7 +251,13 @@ class MinefieldBase(gym.Env):
         self._sense()
 
     def _observation(self) -> np.ndarray:
+        if self.map_posterior:
+            return np.array([*self._sonar, *self._bearing, *self._adjacent], dtype=np.float32)
         return np.array([*self._sonar, *self._bearing], dtype=np.float32)
+
+    def _observation_box(self, width: int) -> gym.spaces.Box:
+        """The observation space of ``width`` sensor entries in [0, 1], and the map's five with ``map_posterior``."""
+        return gym.spaces.Box(0.0, 1.0, (width + (5 if self.map_posterior else 0),), np.float32)
 
     def _info(self) -> dict:
         info = {

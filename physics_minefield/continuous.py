@@ -118,8 +118,11 @@ class MinefieldContinuousEnv(MinefieldBase):
         noise: str = "",
         frame_size: int = 512,
         sonar_filter: int | str = 1,
+        map_posterior: bool = False,
     ) -> None:
-        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
+        super().__init__(
+            render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter, map_posterior
+        )
         self.controller = check("controller", controller, OneOf(("steering", "moves")))
         self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
@@ -146,7 +149,7 @@ class MinefieldContinuousEnv(MinefieldBase):
             self.action_space = gym.spaces.Discrete(5)
         else:
             self.action_space = gym.spaces.Box(-1.0, 1.0, (2 if self.speed_control else 1,), np.float32)
-        self.observation_space = gym.spaces.Box(0.0, 1.0, (5 + BEARINGS[self.bearing],), np.float32)
+        self.observation_space = self._observation_box(5 + BEARINGS[self.bearing])
         self.angle = 0.0
 
     def _start(self) -> None:

@@ -124,11 +124,14 @@ class MinefieldEnv(MinefieldBase):
         frame_size: int = 512,
         noise: str = "",
         sonar_filter: int | str = 1,
+        map_posterior: bool = False,
     ) -> None:
-        super().__init__(render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter)
+        super().__init__(
+            render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter, map_posterior
+        )
         self.sonar_mode = check("sonar_mode", sonar_mode, OneOf(("grid", "continuous")))
         self.action_space = gym.spaces.Discrete(5)
-        self.observation_space = gym.spaces.Box(0.0, 1.0, (OBS_SONAR + OBS_BEARING,), np.float32)
+        self.observation_space = self._observation_box(OBS_SONAR + OBS_BEARING)
         self._sonar_range = 2.0 * size  # moves: every ray meets a wall well within this
         self.cell = (0, 0)
         self.heading = 0

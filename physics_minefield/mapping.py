@@ -39,6 +39,7 @@ except ImportError:  # built without a compiler: the NumPy update serves alone (
 #: probability: a quantile that errs toward danger (chosen on seed group 0 against the most probable distance
 #: and the quantiles 0.1-0.35; docs/method.md)
 DANGER_QUANTILE = 0.25
+ONE_MOVE = 1.0 + 1e-9  # moves: a first obstacle this near is adjacent (the grid's reading of 1)
 _FREE_REACH = 0.5  # cells: a cell centre this close to the vehicle's centre cannot hold a mine (no contact)
 
 
@@ -60,6 +61,7 @@ class OccupancyMap:
             )
         self.size, self.radius = size, mine_radius
         self.compiled = True  # the compiled update when it is built (False: the NumPy reference, for its tests)
+        self.adjacent = np.zeros(0)  # the last rays' posterior probability that their first obstacle is adjacent
         self.prior = n_mines / max(size * size - 2, 1)
         ys, xs = np.divmod(np.arange(size * size), size)
         self._centres = np.stack([xs, ys], axis=1).astype(np.float64)  # cell (x, y) at index y * size + x
@@ -93,37 +95,45 @@ class OccupancyMap:
         slots, hits, shared = self._geometry(position, tuple(directions), limit)
         z = np.asarray(distances, dtype=np.float64)
         if shared:  # two rays cross one cell: their updates are made one after the other
-            return [self._update(slots[i : i + 1], hits[i : i + 1], z[i : i + 1])[0] for i in range(z.size)]
-        return self._update(slots, hits, z)
+            parts = [self._update(slots[i : i + 1], hits[i : i + 1], z[i : i + 1]) for i in range(z.size)]
+            reported, self.adjacent = (np.concatenate(column) for column in zip(*parts))
+        else:
+            reported, self.adjacent = self._update(slots, hits, z)
+        return reported.tolist()
 
-    def _update(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> list[float]:
-        """One Bayes update per ray. ``slots`` (rays, K + 2): a free slot, the crossed cells (padded with free
-        slots), then the certain wall; ``hits`` (rays, K + 1): the distance of each hypothesis."""
+    def _update(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One Bayes update per ray: the reported distances and each ray's posterior probability that its
+        first obstacle is adjacent. ``slots`` (rays, K + 2): a free slot, the crossed cells (padded with
+        free slots), then the certain wall; ``hits`` (rays, K + 1): the distance of each hypothesis."""
         if _compiled is None or not self.compiled:
             return self._update_numpy(slots, hits, z)
         likelihood = np.ascontiguousarray(self.model.kind.likelihood(z[:, None], hits, self.model.level), dtype=float)
-        out = np.empty(z.size)
-        _compiled.update_rays(self.p, slots, hits, likelihood, DANGER_QUANTILE, out)
-        return np.where(np.isnan(out), z, out).tolist()  # a reading no hypothesis explains is left as read
+        out, adjacent = np.empty(z.size), np.empty(z.size)
+        _compiled.update_rays(self.p, slots, hits, likelihood, DANGER_QUANTILE, out, adjacent)
+        unexplained = np.isnan(out)  # a reading no hypothesis explains is left as read
+        return np.where(unexplained, z, out), np.where(unexplained, z <= ONE_MOVE, adjacent)
 
-    def _update_numpy(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> list[float]:
+    def _update_numpy(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The update as array operations: the reference the compiled update is held to."""
         p = self.p[slots]
         before = np.cumprod(1.0 - p[:, :-1], axis=1)  # prod_{j<k} (1 - p_j) for each hypothesis k
         prior = p[:, 1:]
         weight = before * prior * self.model.kind.likelihood(z[:, None], hits, self.model.level)
         total = weight.sum(axis=1, keepdims=True)
-        if not total.all():  # a reading no hypothesis explains (out of the model): that ray is left as read
-            out, explained = z.copy(), total[:, 0] > 0.0
+        explained = total[:, 0] > 0.0
+        if not explained.all():  # a reading no hypothesis explains (out of the model): that ray is left as read
+            out, adjacent = z.copy(), (z <= ONE_MOVE).astype(np.float64)
             if explained.any():
-                out[explained] = self._update_numpy(slots[explained], hits[explained], z[explained])
-            return out.tolist()
+                out[explained], adjacent[explained] = self._update_numpy(
+                    slots[explained], hits[explained], z[explained]
+                )
+            return out, adjacent
         post = weight / total
         earlier = np.cumsum(post, axis=1) - post  # sum_{k<j} post(k)
         self.p[slots[:, 1:-1]] = post[:, :-1] + prior[:, :-1] * earlier[:, :-1]
         self.p[self._free] = 0.0  # the padding slot stays free
         first = (np.cumsum(post, axis=1) >= DANGER_QUANTILE).argmax(axis=1)  # the nearest such hypothesis
-        return hits[np.arange(len(hits)), first].tolist()
+        return hits[np.arange(len(hits)), first], (post * (hits <= ONE_MOVE)).sum(axis=1)
 
     def _visit(self, point: tuple[float, float]) -> None:
         """Mark the cell under ``point`` free when no mine could be there without a contact."""

@@ -78,6 +78,9 @@ class EnvConfig:
         "an occupancy grid of the field (a Bayes filter) reports each ray's most probable obstacle",
         1,
     )
+    map_posterior: bool | None = option(
+        "behind the map filter: five more observation entries, each ray's probability of an adjacent obstacle"
+    )
     sonar_mode: str | None = option("discrete world: sonar readings in whole moves or not", None, "sonar", SONARS)
     controller: str | None = option("continuous world: a steering angle or the five moves", None, None, CONTROLLERS)
     bearing: str | None = option("continuous world: 8 or 16 sectors, or (sin, cos)", None, None, BEARINGS)
@@ -102,7 +105,8 @@ class EnvConfig:
 
     def arguments(self) -> dict:
         """The keyword arguments of the environment's constructor."""
-        names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", "sonar_filter", *ONLY[self.kind])
+        names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", "sonar_filter", "map_posterior")
+        names += ONLY[self.kind]
         return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
 
     @property

@@ -188,9 +188,31 @@ def test_the_compiled_update_reads_and_maps_exactly_as_the_numpy_reference(cls, 
     for _ in range(400):
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(compiled._ray_filter.occupancy, reference._ray_filter.occupancy, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(compiled._ray_filter.adjacent, reference._ray_filter.adjacent, rtol=0, atol=1e-12)
         action = int(rng.integers(5)) if cls is MinefieldEnv else rng.uniform(-1, 1, 1).astype(np.float32)
         a, _, ta, tr, _ = compiled.step(action)
         b, *_ = reference.step(action)
         if ta or tr:
             a, _ = compiled.reset()
             b, _ = reference.reset()
+
+
+@pytest.mark.parametrize("cls", [MinefieldEnv, MinefieldContinuousEnv])
+def test_map_posterior_adds_each_ray_s_probability_of_an_adjacent_obstacle(cls):
+    from gymnasium.utils.env_checker import check_env
+
+    env = cls(noise="sonar_gauss=1", sonar_filter="map", map_posterior=True)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    width = cls().observation_space.shape[0]
+    assert obs.shape == (width + 5,) == env.observation_space.shape
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        action = int(rng.integers(5)) if cls is MinefieldEnv else rng.uniform(-1, 1, 1).astype(np.float32)
+        obs, _, terminated, truncated, _ = env.step(action)
+        np.testing.assert_allclose(obs[width:], env._ray_filter.adjacent, atol=1e-6)
+        assert np.all((obs[width:] > 0.5) <= (obs[:5] >= 0.5))  # a likely adjacent obstacle is reported near
+        if terminated or truncated:
+            obs, _ = env.reset()
+    with pytest.raises(MinefieldError, match="map_posterior=True is not allowed with sonar_filter=3"):
+        cls(noise="sonar_gauss=1", sonar_filter=3, map_posterior=True)
