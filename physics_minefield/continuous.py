@@ -96,7 +96,7 @@ class MinefieldContinuousEnv(MinefieldBase):
       ``sonar_filter`` above 1 without sonar noise refused (it would change nothing), unknown
       ``reset`` options refused, and the spec states the horizon (``max_episode_steps``) for the
       wrappers that read it there.
-      Then ``sonar_filter="map"``, the map filter (the default unchanged).
+      Then ``sonar_filter="map"``, the map filter, and ``map_posterior`` (the defaults unchanged).
     """
 
     def __init__(

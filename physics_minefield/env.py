@@ -79,7 +79,9 @@ class MinefieldEnv(MinefieldBase):
     ``noise`` (a sensor-noise spec of ``physics_minefield.noise``, default none),
     ``sonar_filter`` (1-100, default 1: under noise, each ray reports the mean of its last
     ``sonar_filter`` readings along the same line, see ``physics_minefield.filtering``; or
-    ``"map"``: an occupancy grid of the field, see ``physics_minefield.mapping``).
+    ``"map"``: an occupancy grid of the field, see ``physics_minefield.mapping``), ``map_posterior``
+    (default False; behind the map, five more observation entries: each ray's probability that its
+    first obstacle is adjacent).
 
     ## Info
     ``action_mask`` (5 values, int8 as ``action_space.sample(mask=...)`` wants them; after a
@@ -105,7 +107,7 @@ class MinefieldEnv(MinefieldBase):
       (``speed_control=1``, ``noise=5``), ``sonar_filter`` above 1 without sonar noise refused
       (it would change nothing), unknown ``reset`` options refused, and the spec states the
       horizon (``max_episode_steps``) for the wrappers that read it there.
-      Then ``sonar_filter="map"``, the map filter (the default unchanged).
+      Then ``sonar_filter="map"``, the map filter, and ``map_posterior`` (the defaults unchanged).
 
     >>> env = MinefieldEnv()
     >>> obs, info = env.reset(seed=0)
