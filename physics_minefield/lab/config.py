@@ -154,7 +154,8 @@ class ExperimentConfig:
                 f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
                 "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"
             )
-        object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env))
+        given = bool(self.rules) or bool(self.rules_from)
+        object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env, given))
         if isinstance(self.rules, (str, bytes, Mapping)) or not isinstance(self.rules, (list, tuple)):
             raise ParameterError(f"rules={self.rules!r} is not allowed: expected a list of [[rule]] tables")
         object.__setattr__(self, "rules", tuple(dict(r) if isinstance(r, Mapping) else r for r in self.rules))
@@ -227,7 +228,7 @@ class ExperimentConfig:
         return dataclasses.replace(self, **changes)
 
 
-def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> dict:
+def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules: bool = False) -> dict:
     """Every parameter value the agent will run with (its preset expanded), refusing unknown ones.
 
     For the ``paper`` and ``reference`` presets the lab adds what the paper's state layout
@@ -251,12 +252,24 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig) -> di
     selection = "direct" if agent == "da" else "enumerate"
     continuous = env.steering
     named = values.pop("preset", None)
-    preset = default_preset(selection, continuous) if named is None else named
-    world = world_values(env) if named is None and agent == "da" else {}
+    chosen = world_preset(env) if named is None and agent == "da" else None
+    preset = named or chosen or default_preset(selection, continuous)
+    world = world_values(env) if named is None and chosen is None and agent == "da" else {}
+    if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
+        world = {**world, **preset_values("knowledge")}
     merged = {**preset_values(preset), **TASK_VALUES.get(preset, {}), **world, **values}
     resolved = FalconParameters.build({}, merged)
     resolved.check_mode(selection, continuous)
     return {"preset": preset, **resolved.to_dict()}
+
+
+def world_preset(env: EnvConfig) -> str | None:
+    """The preset DA runs by default in this world where one was measured best there (None: the library's
+    default): ``noisy`` in the grid world under sonar noise."""
+    from physics_minefield.noise import parse_noise
+
+    noisy = any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(env.noise))
+    return "noisy" if noisy and env.kind == "discrete" else None
 
 
 def world_values(env: EnvConfig) -> dict:

@@ -15,7 +15,7 @@ def make_env(config: ExperimentConfig) -> gym.Env:
 
 
 def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | BPQLearner:
-    """The agent a configuration describes, sized for ``env``."""
+    """The agent a configuration describes, sized for ``env`` (starting from its rules, when it has some)."""
     state_dim = int(env.observation_space.shape[0])
     params = dict(config.resolved)
     if config.agent == "bp":
@@ -26,7 +26,10 @@ def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | 
         actions = {"n_actions": int(env.action_space.n)}
     else:
         actions = {"action_dim": int(env.action_space.shape[0])}
-    return TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
+    agent = TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
+    if config.rules:
+        agent.insert_rules(config.parsed_rules())
+    return agent
 
 
 def check_agent_fits(agent: object, env: gym.Env, name: str) -> None:

@@ -82,9 +82,7 @@ def play_stage(
         agent, start = resume.restore(env), resume.trial
     elif agent is None:
         agent = make_agent(config, agent_seed, env)
-        if config.rules:
-            agent.insert_rules(config.parsed_rules())
-        elif config.rules_from:
+        if config.rules_from:
             agent.insert_rules(transferred_rules(config.rules_from, run))
     records = []
     for trial in range(start, config.trials if stop is None else min(stop, config.trials)):

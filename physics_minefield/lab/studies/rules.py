@@ -32,10 +32,13 @@ TRANSFERS = {
     "24 x 24 field, 20 mines": lambda env: dataclasses.replace(env, size=24, n_mines=20),
     "continuous world, five moves": lambda env: EnvConfig(kind="continuous", controller="moves"),
 }
+#: the library's values of what the lab's default adds to an agent that starts from rules (``knowledge``): an arm
+#: with rules that are not held
+UNHELD = {"rule_hold": None, "timeout": "terminal"}
 #: (label, whether it starts from the DA agents' rules, agent parameters) of each task's arms
 TRANSFER_ARMS = (
     ("from scratch", False, {}),
-    ("from the DA agents' rules", True, {}),
+    ("from the DA agents' rules", True, UNHELD),
     # the knowledge preset's two values without naming it, so that the lab's values for the task still apply
     ("from the DA agents' rules, held (rule_hold 0.6, time-outs bootstrapped)", True, dict(PRESETS["knowledge"])),
 )
@@ -58,8 +61,8 @@ def rules_study(
     """
     arms = {
         "DA": {},
-        "DA + rules": {"rules": rules},
-        f"DA + rules, epsilon from {start_epsilon:g}": {"rules": rules, "epsilon_start": start_epsilon},
+        "DA + rules": {"rules": rules, **UNHELD},
+        f"DA + rules, epsilon from {start_epsilon:g}": {"rules": rules, "epsilon_start": start_epsilon, **UNHELD},
         "DA knowledge + rules (held rules, time-outs bootstrapped)": {"rules": rules, "preset": "knowledge"},
         f"DA, epsilon from {start_epsilon:g}": {"epsilon_start": start_epsilon},
     }

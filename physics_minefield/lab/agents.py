@@ -1,0 +1,172 @@
+"""The agent the lab runs for an environment, for a loop written by hand: ``agent_for(env)``.
+
+It reads the environment (through its wrappers) as the lab describes a world, resolves the
+configuration the lab measured best there (the noisy preset under sonar noise on the grid, the
+continuous world's values, the knowledge preset's held rules when rules are given) and builds
+the agent through the lab's own factory, so a hand loop and the lab make the same decisions.
+The agent it returns takes and gives the environment's own actions, and also offers
+Stable-Baselines3's ``predict`` and ``learn(total_timesteps)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from falcon_core import ParameterError, TDFalcon
+from physics_minefield.continuous import MinefieldContinuousEnv
+from physics_minefield.env import MinefieldEnv
+from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_toml
+from physics_minefield.lab.factories import make_agent, to_agent_action, to_env_action
+
+#: what ``learn`` takes as Stable-Baselines3 calls it (a training budget), against a transition
+_TRAINING = {"total_timesteps", "callback", "progress_bar", "log_interval", "reset_num_timesteps", "tb_log_name"}
+
+
+def env_config_of(env: gym.Env) -> EnvConfig:
+    """The lab's description of a minefield environment, read from the environment itself (through its wrappers)."""
+    base = env.unwrapped
+    if isinstance(base, MinefieldContinuousEnv):
+        kind = "continuous"
+    elif isinstance(base, MinefieldEnv):
+        kind = "discrete"
+    else:
+        raise ParameterError(
+            f"env={env!r} is not allowed: agent_for reads a minefield environment (Minefield-v0 or "
+            "MinefieldContinuous-v0, wrapped or not)"
+        )
+    noise = ",".join(f"{model.name}={model.level!r}" for model in base.noise)
+    values = {
+        "kind": kind,
+        "size": base.size,
+        "n_mines": base.n_mines,
+        "max_steps": base.max_steps,
+        "reward_scheme": base.reward_scheme,
+        "noise": noise,
+        "sonar_filter": base.sonar_filter,
+        "map_posterior": base.map_posterior or None,
+    }
+    values.update({name: getattr(base, name) for name in ONLY[kind]})
+    return EnvConfig(**values)
+
+
+def agent_for(
+    env: gym.Env, seed: int | None = None, rules: str | os.PathLike | Sequence[dict] | None = None, **overrides: Any
+) -> EnvAgent:
+    """The TD-FALCON agent the lab runs for ``env``, sized for it, seeded with ``seed``.
+
+    ``rules`` (a rules TOML file's path, or its ``[[rule]]`` tables as dicts) are inserted and held
+    (the knowledge preset's values); ``overrides`` set single parameters (``selection="enumerate"``
+    gives the lab's action enumeration). What was applied is in ``agent.configuration`` and in the
+    saved agent's context.
+    """
+    selection = overrides.pop("selection", "direct")
+    if selection not in ("direct", "enumerate"):
+        raise ParameterError(f"selection={selection!r} is not allowed: expected 'direct' or 'enumerate'")
+    if isinstance(rules, (str, os.PathLike)):
+        loaded = load_toml(Path(rules), "rules")
+        if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
+            raise ParameterError(f"rules={str(rules)!r}: expected a TOML file of [[rule]] tables only")
+        rules = loaded["rule"]
+    config = ExperimentConfig(
+        agent="da" if selection == "direct" else "ae",
+        env=env_config_of(env),
+        params=overrides,
+        rules=tuple(rules or ()),
+    )
+    agent = make_agent(config, seed, env)
+    agent.context["env"] = dataclasses.asdict(config.env)
+    agent.context["agent_for"] = {"resolved_params": dict(config.resolved), "rules": len(config.rules)}
+    return EnvAgent(agent, env, config)
+
+
+class EnvAgent:
+    """A TD-FALCON agent bound to one environment: ``act`` gives the action the environment takes as it is and
+    ``learn`` takes that action back (a continuous action mapped onto the Box bounds, by the lab's one mapping);
+    ``predict`` and ``learn(total_timesteps)`` are Stable-Baselines3's, for the tools built on them. Every other
+    attribute (``rules``, ``save``, ``n_nodes``, ``exploration``, ...) is the agent's own."""
+
+    def __init__(self, agent: TDFalcon, env: gym.Env, configuration: ExperimentConfig) -> None:
+        self.agent = agent
+        self.env = env
+        self.configuration = configuration  # the lab's configuration this agent was built from
+        self._given: tuple[object, object] | None = None  # the last action act gave, and the agent's own of it
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.agent, name)
+
+    def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
+        """The agent's action for ``state`` in the environment's own terms (see ``TDFalcon.act``)."""
+        chosen = self.agent.act(state, mask, explore)
+        given = to_env_action(self.env, chosen)
+        self._given = (given, chosen)  # learn takes the action back as the agent chose it, not rounded twice
+        return given
+
+    def _agent_action(self, action: object) -> object:
+        """An environment's action in the agent's terms: the agent's own when it is the one ``act`` gave."""
+        given = self._given
+        if given is not None and np.array_equal(np.asarray(action), np.asarray(given[0])):
+            return given[1]
+        return to_agent_action(self.env, action)
+
+    def learn(self, *args: Any, **kwargs: Any) -> Any:
+        """Either one transition, as ``TDFalcon.learn`` takes it but with the environment's action (returns the new
+        Q), or Stable-Baselines3's ``learn(total_timesteps, callback=None, progress_bar=False)``: train on the
+        environment the agent was made for for that many steps (returns the agent)."""
+        if (len(args) == 1 or "total_timesteps" in kwargs) and len(args) <= 1 and set(kwargs) <= _TRAINING:
+            return self._train(*args, **kwargs)
+        names = ("state", "action", "reward", "next_state", "terminated", "next_mask", "next_action", "truncated")
+        transition = {**dict(zip(names, args)), **kwargs}
+        for key in ("action", "next_action"):
+            if transition.get(key) is not None:
+                transition[key] = self._agent_action(transition[key])
+        return self.agent.learn(**transition)
+
+    def predict(
+        self,
+        observation: object,
+        state: object = None,
+        episode_start: object = None,
+        deterministic: bool = False,
+    ) -> tuple[object, None]:
+        """Stable-Baselines3's ``predict``: the action for one observation, or an array of them for a batch (a
+        vector environment's); exploring unless ``deterministic``. The agent keeps no recurrent state."""
+        batch = np.asarray(observation)
+        if batch.ndim == 1:
+            return self.act(batch, explore=not deterministic), None
+        return np.array([self.act(row, explore=not deterministic) for row in batch]), None
+
+    def _train(
+        self,
+        total_timesteps: int,
+        callback: Callable[[dict, dict], bool | None] | None = None,
+        progress_bar: bool = False,
+        **_: Any,
+    ) -> EnvAgent:
+        """The lab's loop on ``self.env`` for ``total_timesteps`` steps; ``callback(locals, globals)`` after each
+        step (False stops), as Stable-Baselines3 calls a plain function."""
+        from tqdm import tqdm
+
+        if isinstance(total_timesteps, bool) or not isinstance(total_timesteps, int) or total_timesteps < 1:
+            raise ParameterError(f"total_timesteps={total_timesteps!r} is not allowed: expected an integer >= 1")
+        obs, info = self.env.reset(seed=self.agent.seed)
+        with tqdm(total=total_timesteps, disable=not progress_bar, unit="step") as bar:
+            for _step in range(total_timesteps):
+                action = self.act(obs, info.get("action_mask"))
+                next_obs, reward, terminated, truncated, info = self.env.step(action)
+                mask = None if terminated else info.get("action_mask")
+                self.learn(obs, action, float(reward), next_obs, terminated, mask, truncated=truncated)
+                obs = next_obs
+                bar.update(1)
+                if terminated or truncated:
+                    self.agent.exploration.step()
+                    obs, info = self.env.reset()
+                if callback is not None and callback(locals(), globals()) is False:
+                    break
+        return self
