@@ -167,19 +167,31 @@ def env_costs(repeats: int) -> dict:
     for name, env in (
         ("noisy", MinefieldEnv(noise="sonar_gauss=0.5")),
         ("noisy_filtered", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter=3)),
-        ("noisy_map", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter="map")),
-        ("continuous_noisy", MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5")),
-        (
-            "continuous_noisy_map",
-            MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5", sonar_filter="map"),
-        ),
-    ):  # the sensor noise and the sonar filters (line and map), measured side by side
-        step = stepper(env, np.random.default_rng(0))
-        for _ in range(20 * repeats):  # the grid world's map keeps each pose's ray geometry: measured warm
-            step()
-        out[f"{name}_step_us"] = median_us(step, repeats)
-    for world in ("", "continuous_"):
-        out[f"{world}map_filter_us"] = out[f"{world}noisy_map_step_us"] - out[f"{world}noisy_step_us"]
+    ):  # the sensor noise and the line filter, on the discrete world
+        out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
+    out.update(map_filter_costs(repeats))
+    return out
+
+
+def map_filter_costs(repeats: int, rounds: int = 40) -> dict:
+    """The map filter's cost per step in each world: a noisy environment with and without it, stepped in
+    alternating rounds so that both see the same machine, after a warm-up (the grid world's map keeps each
+    pose's ray geometry); the medians of each and of their difference per round."""
+    out = {}
+    for world, make in (
+        ("", lambda **kw: MinefieldEnv(noise="sonar_gauss=0.5", **kw)),
+        ("continuous_", lambda **kw: MinefieldContinuousEnv(controller="moves", noise="sonar_gauss=0.5", **kw)),
+    ):
+        plain, mapped = (
+            stepper(make(), np.random.default_rng(0)),
+            stepper(make(sonar_filter="map"), np.random.default_rng(0)),
+        )
+        for _ in range(20 * repeats):
+            plain()
+            mapped()
+        times = np.array([(median_us(plain, 200), median_us(mapped, 200)) for _ in range(rounds)])
+        out[f"{world}noisy_map_step_us"] = float(np.median(times[:, 1]))
+        out[f"{world}map_filter_us"] = float(np.median(times[:, 1] - times[:, 0]))
     return out
 
 

@@ -12,10 +12,11 @@ cdef double ONE_MOVE = 1.0 + 1e-9  # a hypothesis this near is adjacent (the gri
 
 
 def update_rays(double[::1] p, const cnp.int64_t[:, ::1] slots, const double[:, ::1] hits,
-                const double[:, ::1] likelihood, double quantile, double[::1] out, double[::1] adjacent):
-    """Update ``p`` in place from one reading per ray and write each ray's reported distance to ``out`` (NaN
-    for a ray whose reading no hypothesis explains: that ray is left to the caller, and its cells unchanged)
-    and its posterior probability that the first obstacle lies within one move to ``adjacent``.
+                const double[:, ::1] likelihood, const double[::1] z, double quantile, double[::1] out,
+                double[::1] adjacent):
+    """Update ``p`` in place from one reading ``z`` per ray and write each ray's reported distance to ``out``
+    and its posterior probability that the first obstacle lies within one move to ``adjacent``; a ray whose
+    reading no hypothesis explains reports the reading as it is (its cells unchanged).
 
     ``slots`` (rays, K + 2): a free slot, the K crossed cells (padded with free slots), the wall's slot;
     ``hits`` and ``likelihood`` (rays, K + 1): each hypothesis's distance and the reading's likelihood there.
@@ -33,7 +34,8 @@ def update_rays(double[::1] p, const cnp.int64_t[:, ::1] slots, const double[:, 
             total += weight[k]
             survive *= 1.0 - prior
         if not total > 0.0:
-            out[r] = np.nan
+            out[r] = z[r]
+            adjacent[r] = 1.0 if z[r] <= ONE_MOVE else 0.0
             continue
         earlier = 0.0
         cumulative = 0.0

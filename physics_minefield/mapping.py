@@ -109,9 +109,8 @@ class OccupancyMap:
             return self._update_numpy(slots, hits, z)
         likelihood = np.ascontiguousarray(self.model.kind.likelihood(z[:, None], hits, self.model.level), dtype=float)
         out, adjacent = np.empty(z.size), np.empty(z.size)
-        _compiled.update_rays(self.p, slots, hits, likelihood, DANGER_QUANTILE, out, adjacent)
-        unexplained = np.isnan(out)  # a reading no hypothesis explains is left as read
-        return np.where(unexplained, z, out), np.where(unexplained, z <= ONE_MOVE, adjacent)
+        _compiled.update_rays(self.p, slots, hits, likelihood, z, DANGER_QUANTILE, out, adjacent)
+        return out, adjacent
 
     def _update_numpy(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The update as array operations: the reference the compiled update is held to."""

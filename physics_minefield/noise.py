@@ -57,11 +57,11 @@ def _gauss(d: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
 
 
 def _gauss_likelihood(z: np.ndarray, d: np.ndarray, sigma: float) -> np.ndarray:
-    z, d = np.broadcast_arrays(z, d)
-    out = np.exp(-0.5 * ((z - d) / sigma) ** 2) / (sigma * math.sqrt(2.0 * math.pi))
-    clipped = z <= 0.0  # every draw below 0 was clipped to 0: the mass below, P(N(0, 1) < -d / sigma)
-    if clipped.any():
-        out[clipped] = [0.5 * math.erfc(v / (sigma * math.sqrt(2.0))) for v in d[clipped]]
+    out = np.exp(-0.5 * ((z - d) / sigma) ** 2) * (1.0 / (sigma * math.sqrt(2.0 * math.pi)))
+    clipped = np.broadcast_to(np.asarray(z) <= 0.0, out.shape)
+    if clipped.any():  # every draw below 0 was clipped to 0: the mass below, P(N(0, 1) < -d / sigma)
+        far = np.broadcast_to(d, out.shape)[clipped]
+        out[clipped] = [0.5 * math.erfc(v / (sigma * math.sqrt(2.0))) for v in far]
     return out
 
 
@@ -81,7 +81,6 @@ def _dropout(d: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
 
 
 def _dropout_likelihood(z: np.ndarray, d: np.ndarray, p: float) -> np.ndarray:
-    z, d = np.broadcast_arrays(z, d)
     exact = np.where(np.abs(d - z) <= EXACT, 1.0 - p, 0.0)
     return np.where(z == np.inf, p, exact)  # a ray that saw nothing says nothing about where the obstacle is
 
@@ -92,7 +91,6 @@ def _echo(d: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
 
 
 def _echo_likelihood(z: np.ndarray, d: np.ndarray, p: float) -> np.ndarray:
-    z, d = np.broadcast_arrays(z, d)
     exact = np.where(np.abs(d - z) <= EXACT, 1.0 - p, 0.0)  # the true echo, as a probability
     with np.errstate(divide="ignore"):
         spurious = np.where((z >= 0.0) & (z < d), p / d, 0.0)  # u * d, u ~ U(0, 1): a density on [0, d)
