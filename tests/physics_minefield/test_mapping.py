@@ -7,6 +7,7 @@ import json
 import math
 import os
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from commands import TINY, run_main
@@ -95,18 +96,26 @@ def test_the_map_filter_refuses_a_model_without_a_likelihood_and_what_it_cannot_
 
 @pytest.mark.parametrize("cls", [MinefieldEnv, MinefieldContinuousEnv])
 def test_at_level_zero_the_map_filter_is_exactly_the_noiseless_environment(cls):
-    a, b = cls(noise="sonar_gauss=0", sonar_filter="map"), cls()
-    oa, _ = a.reset(seed=5)
-    ob, _ = b.reset(seed=5)
-    rng = np.random.default_rng(0)
-    for _ in range(300):
+    for oa, ob in lockstep(cls(noise="sonar_gauss=0", sonar_filter="map"), cls(), seed=5, steps=300):
         np.testing.assert_array_equal(oa, ob)
-        action = int(rng.integers(5)) if cls is MinefieldEnv else rng.uniform(-1, 1, 1).astype(np.float32)
-        oa, _, ta, tr, _ = a.step(action)
-        ob, *_ = b.step(action)
-        if ta or tr:
-            oa, _ = a.reset()
-            ob, _ = b.reset()
+
+
+def lockstep(first, second, seed: int, steps: int):
+    """Step two environments of one class with the same random actions; yield their observations before each."""
+    a, _ = first.reset(seed=seed)
+    b, _ = second.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        yield a, b
+        if isinstance(first.action_space, gym.spaces.Discrete):
+            action = int(rng.integers(5))
+        else:
+            action = rng.uniform(-1, 1, 1).astype(np.float32)
+        a, _, terminated, truncated, _ = first.step(action)
+        b, *_ = second.step(action)
+        if terminated or truncated:
+            a, _ = first.reset()
+            b, _ = second.reset()
 
 
 def test_behind_the_map_the_adjacent_mines_are_read_more_often_right_than_without():
@@ -182,19 +191,10 @@ def test_the_compiled_update_reads_and_maps_exactly_as_the_numpy_reference(cls, 
     """Two environments, one on each update, stepped in lockstep: the same readings, maps equal to 1e-12."""
     compiled, reference = cls(noise=noise, sonar_filter="map"), cls(noise=noise, sonar_filter="map")
     reference.unwrapped._ray_filter.compiled = False
-    a, _ = compiled.reset(seed=2)
-    b, _ = reference.reset(seed=2)
-    rng = np.random.default_rng(0)
-    for _ in range(400):
+    for a, b in lockstep(compiled, reference, seed=2, steps=400):
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(compiled._ray_filter.occupancy, reference._ray_filter.occupancy, rtol=0, atol=1e-12)
         np.testing.assert_allclose(compiled._ray_filter.adjacent, reference._ray_filter.adjacent, rtol=0, atol=1e-12)
-        action = int(rng.integers(5)) if cls is MinefieldEnv else rng.uniform(-1, 1, 1).astype(np.float32)
-        a, _, ta, tr, _ = compiled.step(action)
-        b, *_ = reference.step(action)
-        if ta or tr:
-            a, _ = compiled.reset()
-            b, _ = reference.reset()
 
 
 @pytest.mark.parametrize("cls", [MinefieldEnv, MinefieldContinuousEnv])
