@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 
@@ -42,7 +46,9 @@ class VideoWriter:
         if size is not None:
             _check_size(size)
         check_folder(self.path)
-        self._tmp = temporary_beside(self.path, self.suffix)
+        with deferred_stops():  # a file can be made there (refused now, not after the frames were drawn)
+            temporary_beside(self.path, self.suffix).unlink()
+        self._tmp: Path | None = None  # the partial file, made with the first frame
         self.fps = float(fps)
         self.size = size  # (width, height), fixed by the first frame when None
         self.frames = 0
@@ -52,7 +58,12 @@ class VideoWriter:
         import imageio_ffmpeg
 
         codec, pix_fmt, params = ENCODERS[self.suffix]
-        self._sink = imageio_ffmpeg.write_frames(
+        with deferred_stops():  # the file, the encoder process and the generator that stops it: all or none
+            self._tmp = temporary_beside(self.path, self.suffix)
+            self._start(imageio_ffmpeg, width, height, codec, pix_fmt, params)
+
+    def _start(self, imageio_ffmpeg: object, width: int, height: int, codec: str, pix_fmt: str, params: tuple) -> None:
+        self._sink = imageio_ffmpeg.write_frames(  # type: ignore[attr-defined]
             str(self._tmp),
             (width, height),
             fps=self.fps,
@@ -83,7 +94,8 @@ class VideoWriter:
         try:
             if self._sink is None:
                 self._open(width, height)
-            self._sink.send(np.ascontiguousarray(frame))
+            with deferred_stops():  # a stop lands here, never inside the encoder's generator (which would kill
+                self._sink.send(np.ascontiguousarray(frame))  # ffmpeg without waiting, racing the file's removal)
         except (OSError, RuntimeError) as error:
             reason = self._named(error)  # before the partial file goes: a full disk is seen while it is full
             self.abort()
@@ -103,7 +115,7 @@ class VideoWriter:
     def close(self) -> Path:
         """Finish the file and move it into place; returns its path."""
         if self._sink is None:
-            self._tmp.unlink(missing_ok=True)
+            self.abort()
             raise RenderError(f"no frames were written: {self.path} was not created")
         try:
             self._sink.close()
@@ -135,7 +147,8 @@ class VideoWriter:
             except (OSError, RuntimeError, ValueError):  # the encoder may already be broken; the file goes anyway
                 pass
             self._sink = None
-        self._tmp.unlink(missing_ok=True)
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
 
     def __enter__(self) -> VideoWriter:
         return self
@@ -149,6 +162,32 @@ class VideoWriter:
             self.abort()
 
 
+@contextmanager
+def deferred_stops() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for a moment: a stop that arrives while a file and the encoder that writes
+    it are being made (or a frame is being handed over) takes effect just after, when both are known, so that
+    the stop's clean-up removes both. Its handler then runs as it would have (in the main thread only; a
+    signal mask would not do, as a process's signal may be delivered to any of its threads)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[tuple[int, object]] = []
+    previous = {number: signal.signal(number, lambda n, f: held.append((n, f))) for number in _STOPS}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+        if held:
+            number, frame = held[0]
+            handler = previous[number]
+            if callable(handler):
+                handler(number, frame)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), number)
+
+
+_STOPS = (signal.SIGINT, signal.SIGTERM)
 _CAUSES = ("No space left", "Permission denied", "Read-only file system", "File too large", "Disk quota")
 
 
