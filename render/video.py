@@ -7,6 +7,7 @@ written under a temporary name and renamed when closed: an error leaves no half-
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import signal
@@ -142,10 +143,14 @@ class VideoWriter:
     def abort(self) -> None:
         """Stop writing and remove the partial file."""
         if self._sink is not None:
+            quiet = logging.getLogger("imageio_ffmpeg")  # its "no frames have been written" is ours to say
+            was, quiet.disabled = quiet.disabled, True
             try:
                 self._sink.close()
             except (OSError, RuntimeError, ValueError):  # the encoder may already be broken; the file goes anyway
                 pass
+            finally:
+                quiet.disabled = was
             self._sink = None
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
