@@ -38,7 +38,7 @@ class Channel:
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, 1)
-        check_memory("dim", self.dim, 8 * 2 * self.dim * (_MIN_CAPACITY + _CACHE_SLOTS))  # weights and caches
+        check_channel_size("dim", self.dim)
         check_range("alpha", self.alpha, 0.0, low_open=True)
         check_range("beta", self.beta, 0.0, 1.0)
         check_range("gamma", self.gamma, 0.0)
@@ -50,6 +50,12 @@ class Channel:
     def field_dim(self) -> int:
         """Length of the coded input this channel presents to the network."""
         return self.dim + int(self.indices.size)
+
+
+def check_channel_size(name: str, dim: int) -> None:
+    """Refuse a channel of ``dim`` raw inputs whose arrays (weights, complement coded, and caches) would not fit
+    in memory, naming the caller's parameter ``name``."""
+    check_memory(name, dim, 8 * 2 * dim * (_MIN_CAPACITY + _CACHE_SLOTS))
 
 
 def first_resonant(

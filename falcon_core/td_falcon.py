@@ -17,7 +17,7 @@ import numpy as np
 from falcon_core.agent import Decision, DiscreteAgent
 from falcon_core.backends import falcon_backend, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int
-from falcon_core.fusion_art import Channel, FusionART
+from falcon_core.fusion_art import Channel, FusionART, check_channel_size
 from falcon_core.inputs import Inputs, check_flag, check_no_exclusion
 from falcon_core.io import AgentFileError, read_agent, save_archive, stored_array
 from falcon_core.parameters import FalconParameters, upgrade_parameters
@@ -72,6 +72,8 @@ class TDFalcon(DiscreteAgent):
             )
         self.n_actions = None if self.continuous else check_int("n_actions", n_actions, 1)
         self.action_dim = check_int("action_dim", action_dim, 1) if self.continuous else None
+        check_channel_size("state_dim", self.state_dim)
+        check_channel_size("action_dim" if self.continuous else "n_actions", self.action_dim or self.n_actions)
         self.preset = default_preset(self.selection, self.continuous) if preset is None else preset
         self.params = p = FalconParameters.build(preset_values(self.preset), parameters)
         p.check_mode(self.selection, self.continuous)

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from falcon_core import AgentFileError, BPQLearner, ParameterError, TDFalcon, load_agent
+from falcon_core import AgentFileError, BPQLearner, Channel, ParameterError, TDFalcon, load_agent
 
 STATE = np.full(13, 0.5)
 
@@ -33,8 +33,10 @@ def test_a_parameter_of_the_wrong_type_is_refused_not_coerced(make):
 @pytest.mark.parametrize(
     "make, name",
     [
-        (lambda: TDFalcon(10**9, n_actions=5), "dim=1000000000"),
-        (lambda: TDFalcon(13, n_actions=10**9), "dim=1000000000"),
+        (lambda: TDFalcon(10**9, n_actions=5), "state_dim=1000000000"),
+        (lambda: TDFalcon(13, n_actions=10**9), "n_actions=1000000000"),
+        (lambda: TDFalcon(13, action_dim=10**9), "action_dim=1000000000"),
+        (lambda: Channel(10**9), "dim=1000000000"),
         (lambda: BPQLearner(10**9, 5), "state_dim=1000000000"),
     ],
 )

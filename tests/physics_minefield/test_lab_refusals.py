@@ -155,6 +155,9 @@ def test_a_report_calls_a_deep_baseline_s_size_weights():
     assert "9733, 9733 weights" in row("PPO", "0", distribution([summary]))
     summary["config"]["agent"] = "da"
     assert "| 9733, 9733 |" in row("DA", "0", distribution([summary]))
+    from physics_minefield.lab.studies.noise_sweep import _size_label
+
+    assert _size_label(("da", "ppo@map", "scripted")) == "size: nodes, weights"  # the sweep's size axis too
 
 
 def test_the_demo_page_says_what_was_run_and_links_every_file(tmp_path):

@@ -18,7 +18,7 @@ import numpy as np
 from falcon_core import ParameterError, load_agent
 from falcon_core.presets import preset_values
 from physics_minefield.lab.baselines import DEEP, require_baselines
-from physics_minefield.lab.config import AGENTS, BASELINES, ExperimentConfig
+from physics_minefield.lab.config import AGENTS, BASELINES, ExperimentConfig, size_unit
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.results import run_many
@@ -200,7 +200,13 @@ def _plot(
             series,
             root / name,
             f"{model} level",
-            "success rate (%)" if percent else "nodes",
+            "success rate (%)" if percent else _size_label(agents),
             f"{protocol}: {metric} against {model}",
             percent,
         )
+
+
+def _size_label(agents: tuple[str, ...]) -> str:
+    """The size axis in the words of what each arm's size counts (TD-FALCON's nodes, PPO's weights, ...)."""
+    units = dict.fromkeys(size_unit(agent_spec(a)[0]) for a in agents if size_unit(agent_spec(a)[0]) != "(no size)")
+    return "nodes" if list(units) in (["nodes"], []) else "size: " + ", ".join(units)
