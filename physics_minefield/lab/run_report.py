@@ -16,6 +16,11 @@ from physics_minefield.lab.webpage import write_index
 from render.draw import LEGEND
 from render.plots import plot_curves
 
+RULES_LEGEND = (
+    "The rules picture: one panel per bearing of the target, one row per rule (most used first), a bar per sonar "
+    "ray from the lowest to the highest reading the rule's box holds, coloured by its action, with its Q and how "
+    "often it won."
+)
 WORLDS = {"discrete": "Minefield-v0 (grid moves)", "continuous": "MinefieldContinuous-v0 (continuous motion)"}
 
 
@@ -121,6 +126,7 @@ def files_and_next_steps(root: Path, agent: Path) -> list[str]:
         "## How to read the pictures",
         "",
         *[f"- {line}" for line in LEGEND],
+        *([f"- {RULES_LEGEND}"] if (root / "rules" / "rules.png").exists() else []),
         "",
         "## What to try next",
         "",

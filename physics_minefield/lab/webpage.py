@@ -26,6 +26,7 @@ th, td { border: 1px solid #ccc; padding: 0.25rem 0.5rem; text-align: left; } th
 figure { display: inline-block; margin: 0 1rem 1rem 0; vertical-align: top; }
 figure img, figure video { max-width: 34rem; width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85rem; color: #555; } code { background: #f4f4f4; padding: 0 0.2rem; }
+section img { max-width: 100%; height: auto; }
 """
 
 
