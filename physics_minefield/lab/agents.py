@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -22,7 +21,7 @@ import numpy as np
 from falcon_core import ParameterError, TDFalcon
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
-from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_toml
+from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
 from physics_minefield.lab.factories import make_agent, to_agent_action, to_env_action
 
 #: what ``learn`` takes as Stable-Baselines3 calls it (a training budget), against a transition
@@ -70,10 +69,7 @@ def agent_for(
     if selection not in ("direct", "enumerate"):
         raise ParameterError(f"selection={selection!r} is not allowed: expected 'direct' or 'enumerate'")
     if isinstance(rules, (str, os.PathLike)):
-        loaded = load_toml(Path(rules), "rules")
-        if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
-            raise ParameterError(f"rules={str(rules)!r}: expected a TOML file of [[rule]] tables only")
-        rules = loaded["rule"]
+        rules = load_rules_tables(rules, "rules=")
     config = ExperimentConfig(
         agent="da" if selection == "direct" else "ae",
         env=env_config_of(env),

@@ -20,13 +20,13 @@ import numpy as np
 
 from falcon_core import Decision, EpsilonSchedule, ParameterError
 from physics_minefield.continuous import BEARINGS
-from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.config import DEEP_BASELINES, ExperimentConfig
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.names import SONAR
 from physics_minefield.lab.rollout import Episode
 from physics_minefield.lab.trials import play_stage, trial_record
 
-DEEP = {"ppo": "PPO", "dqn": "DQN", "maskable-ppo": "MaskablePPO", "recurrent-ppo": "RecurrentPPO"}
+DEEP = dict(zip(DEEP_BASELINES, ("PPO", "DQN", "MaskablePPO", "RecurrentPPO"), strict=True))  # their classes
 INSTALL = (
     "the deep-RL baselines need the 'baselines' extra: install a CPU build of torch first (the CPU command of "
     "pytorch.org's install selector), then pip install '.[baselines]'"

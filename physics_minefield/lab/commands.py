@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from falcon_core import ParameterError
-from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig, load_toml, size_unit
+from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig, load_rules_tables, load_toml, size_unit
 from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.options import CHANNEL_PARAMS, FLOAT_PARAMS, TRAINING_OPTIONS
 
@@ -54,10 +54,7 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
     params.update(dict(getattr(args, "param", []) or []))
     data["params"] = params
     if getattr(args, "rules", None):
-        loaded = load_toml(args.rules, "--rules")
-        if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
-            raise ParameterError(f"--rules {args.rules}: expected [[rule]] tables only")
-        data["rules"] = loaded["rule"]
+        data["rules"] = load_rules_tables(args.rules)
     return ExperimentConfig.from_dict(data)
 
 

@@ -75,7 +75,7 @@ class EnvConfig:
     noise: str = option("sensor noise, e.g. sonar_gauss=0.5,bearing_flip=0.1 ('': none)", "")
     sonar_filter: int | str = option(
         "under sonar noise: N, each ray reports the mean of its last N readings along the same line; or map, "
-        "an occupancy grid of the field (a Bayes filter) reports each ray's most probable obstacle",
+        "an occupancy grid of the field (a Bayes filter) reports each ray's obstacle, erring toward danger",
         1,
     )
     map_posterior: bool | None = option(
@@ -303,3 +303,11 @@ def load_toml(path: str | Path, option: str = "--config") -> dict:
         raise ParameterError(
             f"{option} {path}: not valid TOML (not UTF-8 text: {error.reason} at byte {error.start})"
         ) from None
+
+
+def load_rules_tables(path: str | Path, option: str = "--rules") -> list:
+    """The ``[[rule]]`` tables of a rules file (a TOML file of those tables only)."""
+    loaded = load_toml(path, option)
+    if set(loaded) - {"rule"} or not isinstance(loaded.get("rule"), list):
+        raise ParameterError(f"{option} {path}: expected [[rule]] tables only")
+    return loaded["rule"]
