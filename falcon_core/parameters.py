@@ -70,6 +70,9 @@ class FalconParameters:
     rule_hold: float | None = None  # DA: an inserted rule's node holds while its Q >= this, in [0, 1]: a held
     #   winner is exploited even at an exploring step, and learns only states its box contains (it never widens);
     #   once its Q falls below this it is released for good; None: inserted nodes are ordinary nodes
+    loop_break: int | None = None  # discrete actions: a decision that would repeat a run of this many consecutive
+    #   (state, action) pairs already taken in the episode takes a random other valid action instead, >= 1;
+    #   None: no memory of the episode (see falcon_core.loops)
     explore_lattice: int | None = None  # continuous actions: random actions take one of this many evenly spaced
     #   values (0 to 1) in every entry, >= 2; None: uniform in [0, 1]
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
@@ -98,6 +101,8 @@ class FalconParameters:
         check_choice("bound", self.bound, BOUNDS)
         if self.explore_lattice is not None:
             set_(self, "explore_lattice", check_int("explore_lattice", self.explore_lattice, 2, 1_000_000))
+        if self.loop_break is not None:
+            set_(self, "loop_break", check_int("loop_break", self.loop_break, 1, 1000))
         for name in SWITCHES:
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -145,6 +150,11 @@ class FalconParameters:
                         f"{name}={getattr(self, name)!r} has no effect with selection='enumerate' (it acts on the "
                         f"direct-access search): set {name}=None, or use selection='direct'"
                     )
+        if continuous and self.loop_break is not None:
+            raise ParameterError(
+                f"loop_break={self.loop_break!r} is not allowed with continuous actions: a repeated action is an exact "
+                "discrete one; leave it unset"
+            )
         if not continuous and self.explore_lattice is not None:
             raise ParameterError(
                 f"explore_lattice={self.explore_lattice!r} has no effect with discrete actions: leave it unset"

@@ -20,6 +20,7 @@ from falcon_core.errors import ParameterError, check_choice, check_int
 from falcon_core.fusion_art import Channel, FusionART, check_channel_size
 from falcon_core.inputs import Inputs, check_flag, check_no_exclusion
 from falcon_core.io import AgentFileError, read_agent, save_archive, stored_array
+from falcon_core.loops import LoopBreaker
 from falcon_core.parameters import FalconParameters, upgrade_parameters
 from falcon_core.presets import default_preset, preset_values
 from falcon_core.rules import Rule, node_rules, rule_fates, rules_weights
@@ -106,6 +107,8 @@ class TDFalcon(DiscreteAgent):
         self._sarsa, self._timeout_ends = p.td_rule == "sarsa", p.timeout == "terminal"
         self._inserted: dict[int, list[np.ndarray]] = {}  # node -> its weights (one array a channel) when inserted
         self._backend = falcon_backend(self)
+        self.loops = None if p.loop_break is None else LoopBreaker(p.loop_break)  # the episode's memory
+        self._broken: Decision | None = None  # the last decision, when the loop breaker replaced it
 
     # ----------------------------------------------------------------- the public verbs
     @property
@@ -116,7 +119,7 @@ class TDFalcon(DiscreteAgent):
     @property
     def last_decision(self) -> Decision:
         """What the last ``act`` did: the winning node (None if random), its Q, whether it explored."""
-        return self._backend.last_decision
+        return self._broken or self._backend.last_decision
 
     def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
         """Choose an action for ``state``: random with probability epsilon if ``explore``, else greedy.
@@ -127,7 +130,18 @@ class TDFalcon(DiscreteAgent):
         """
         if self.continuous and mask is not None:
             check_no_exclusion("mask", mask)
-        return self._backend.act(state, mask, explore)
+        action = self._backend.act(state, mask, explore)
+        if self.loops is None:
+            return action
+        taken = self.loops.decide(np.asarray(state, dtype=np.float64), action, self._mask(mask, "mask"), self.rng)
+        self._broken = None if taken == action else Decision(None, None, True)
+        return taken
+
+    def begin_episode(self) -> None:
+        """Forget the episode's (state, action) pairs (``loop_break``): a new episode starts. ``learn`` does this at
+        an episode's end; call it where an episode starts without learning (a greedy evaluation)."""
+        if self.loops is not None:
+            self.loops.begin()
 
     def learn(
         self,
@@ -158,6 +172,8 @@ class TDFalcon(DiscreteAgent):
             raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
         if self.continuous and next_mask is not None:
             check_no_exclusion("next_mask", next_mask)
+        if self.loops is not None and (terminated or truncated):
+            self.loops.begin()
         return self._backend.learn(state, action, reward, next_state, done, next_mask, next_action)
 
     def q_value(self, state: object, action: object) -> float:

@@ -63,6 +63,7 @@ SWITCHES = {
     "lookup-containment-verification": dict(preset="robust", lookup_containment=True, verify_margin=0.25),
     "lookup-containment-ae-free": dict(preset="noisy", lookup_containment=True),
     "timeout-bootstrap": dict(preset="robust", timeout="bootstrap"),
+    "loop-break": dict(preset="robust", loop_break=2),
     "continuous-verification": dict(preset="continuous", action_dim=1, verify_margin=0.1),
     "continuous-containment": dict(preset="continuous", action_dim=1, containment=0.9),
     "continuous-lattice-verification": dict(preset="continuous", action_dim=1, explore_lattice=5, verify_margin=0.1),

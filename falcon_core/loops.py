@@ -1,0 +1,50 @@
+"""Loops broken at decision time: a memory of the episode's (state, action) pairs (docs/method.md, section 2).
+
+An agent stuck in a loop takes the same actions from the same states again and again until its
+episode times out; learning only sees the loop at the time-out. With ``loop_break=L``, the agent
+remembers, within one episode, every run of ``L`` consecutive (state, action) pairs it took; a
+decision that would close a run already taken is replaced by a random other valid action (a
+tabu step, as in tabu search and Never Give Up's per-episode memory of novelty). ``L = 1``
+breaks at the first repeated pair; longer runs tell a cycle from a path through states that
+look alike (a local sensor gives different places the same reading).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from falcon_core.agent import random_valid
+
+
+class LoopBreaker:
+    """The episode memory of one agent: which runs of ``length`` (state, action) pairs it has taken."""
+
+    def __init__(self, length: int) -> None:
+        self.length = length
+        self.breaks = 0  # decisions replaced since the agent was made (a diagnostic)
+        self.begin()
+
+    def begin(self) -> None:
+        """Forget the episode (a new one starts)."""
+        self._recent: deque[tuple[bytes, int]] = deque(maxlen=self.length - 1)  # the pairs before this one
+        self._taken: set[tuple[tuple[bytes, int], ...]] = set()
+
+    def decide(self, state: np.ndarray, action: int, valid: np.ndarray, rng: np.random.Generator) -> int:
+        """The action to take for ``state``: ``action``, or a random other valid one when taking it would repeat a
+        run of pairs already taken in this episode (and another valid action exists)."""
+        key = state.tobytes()
+        head = tuple(self._recent)
+        run = (*head, (key, action))
+        if len(run) == self.length and run in self._taken:
+            others = valid.copy()
+            others[action] = False
+            if others.any():
+                action = random_valid(rng, others)
+                self.breaks += 1
+                run = (*head, (key, action))
+        self._recent.append((key, action))
+        if len(run) == self.length:
+            self._taken.add(run)
+        return action
