@@ -31,20 +31,29 @@ class LoopBreaker:
         self._recent: deque[tuple[bytes, int]] = deque(maxlen=self.length - 1)  # the pairs before this one
         self._taken: set[tuple[tuple[bytes, int], ...]] = set()
 
-    def decide(self, state: np.ndarray, action: int, valid: np.ndarray, rng: np.random.Generator) -> int:
-        """The action to take for ``state``: ``action``, or a random other valid one when taking it would repeat a
-        run of pairs already taken in this episode (and another valid action exists)."""
-        key = state.tobytes()
+    def decide(self, state: object, action: int, mask: object, rng: np.random.Generator) -> int:
+        """The action to take for ``state``: ``action``, or a random other valid one (``mask``: the valid actions,
+        None for all) when taking it would repeat a run of pairs already taken in this episode."""
+        key = (state if isinstance(state, np.ndarray) else np.asarray(state, dtype=np.float64)).tobytes()
         head = tuple(self._recent)
         run = (*head, (key, action))
         if len(run) == self.length and run in self._taken:
-            others = valid.copy()
-            others[action] = False
-            if others.any():
-                action = random_valid(rng, others)
-                self.breaks += 1
-                run = (*head, (key, action))
+            others = np.ones(len(mask), dtype=bool) if mask is not None else None
+            if others is not None:
+                others &= np.asarray(mask, dtype=bool)
+            action = self._other(action, others, rng)
+            run = (*head, (key, action))
         self._recent.append((key, action))
         if len(run) == self.length:
             self._taken.add(run)
         return action
+
+    def _other(self, action: int, valid: np.ndarray | None, rng: np.random.Generator) -> int:
+        """A random valid action other than ``action`` (``action`` itself when there is none)."""
+        if valid is None:
+            return action
+        valid[action] = False
+        if not valid.any():
+            return action
+        self.breaks += 1
+        return random_valid(rng, valid)

@@ -133,7 +133,7 @@ class TDFalcon(DiscreteAgent):
         action = self._backend.act(state, mask, explore)
         if self.loops is None:
             return action
-        taken = self.loops.decide(np.asarray(state, dtype=np.float64), action, self._mask(mask, "mask"), self.rng)
+        taken = self.loops.decide(state, action, self._all_valid if mask is None else mask, self.rng)
         self._broken = None if taken == action else Decision(None, None, True)
         return taken
 

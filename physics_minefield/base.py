@@ -1,7 +1,8 @@
 """What every minefield environment shares: the episode loop, episode ends, info, rendering.
 
-A variant overrides small hooks (start the vehicle, carry out an action, sense, reward, the
-valid-move mask, its pose in info) rather than copying the loop.
+Subclasses supply small hooks (start the vehicle, carry out an action, sense, the valid-move mask, its pose
+in info) rather than copying the loop; a user's variant overrides the public ones: ``reward`` here, and the
+continuous world's ``current``.
 """
 
 from __future__ import annotations
@@ -101,6 +102,7 @@ class MinefieldBase(gym.Env):
         self._sensed_ends: list[tuple[float, float]] | None = None  # where noisy readings put the obstacles
         self._bearing: tuple[float, ...] = ()
         self.noise_random: np.random.Generator | None = None  # the noise draws; apart from the field drawing
+        self.noise_state: dict[str, dict] = {}  # the stateful noise models' states, by name; emptied at every reset
         self._invalid = False
 
     @property
@@ -117,6 +119,7 @@ class MinefieldBase(gym.Env):
         if seed is not None or self.noise_random is None:
             self.noise_random = np.random.Generator(np.random.PCG64(self.np_random.bit_generator.seed_seq.spawn(1)[0]))
         options = check_options(options)
+        self.noise_state = {}
         if "layout" in options:
             self.layout = layout_from_options(options["layout"], self.size)
         else:
@@ -147,15 +150,23 @@ class MinefieldBase(gym.Env):
             self.outcome = "success"
         elif self.steps >= self.max_steps:
             self.outcome = "timeout"
-        reward = 1.0 if self.outcome == "success" else 0.0
-        if self.outcome is None and self.reward_scheme == "immediate":
-            reward = 1.0 / (1.0 + self._distance_to_target())
+        reward = self.reward()
         terminated = self.outcome in ("success", "mine", "wall")
         if terminated:
             self._sense()
         else:
             self._settle()  # a time-out is no terminal state: it keeps its true mask
         return self._observation(), reward, terminated, self.outcome == "timeout", self._info()
+
+    def reward(self) -> float:
+        """The reward of the step just taken (``outcome`` is set when the step ended the episode): 1 at the
+        target, and under ``reward_scheme="immediate"`` 1 / (1 + distance) on the way. A variant overrides
+        this for a reward of its own."""
+        if self.outcome == "success":
+            return 1.0
+        if self.outcome is None and self.reward_scheme == "immediate":
+            return 1.0 / (1.0 + self._distance_to_target())
+        return 0.0
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -215,7 +226,7 @@ class MinefieldBase(gym.Env):
 
     def _noisy(self, directions: Sequence[tuple[float, float]], distances: list[float], limit: float) -> list[float]:
         """The ray distances as the noisy sonar reports them, through the sonar filter (``limit``: the range)."""
-        noisy = noisy_distances(self.noise, distances, self.noise_random)
+        noisy = noisy_distances(self.noise, distances, self.noise_random, self.noise_state)
         if not any(model.level for model in self.noise):
             self._adjacent = [float(d <= ONE_MOVE) for d in noisy]  # exact readings: certain (map_posterior)
             return noisy  # level 0 stays exactly the noiseless environment

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from physics_minefield.base import MinefieldBase
+from physics_minefield.currents import parse_current
 from physics_minefield.errors import Integer, MinefieldError, OneOf, Real, check
 from physics_minefield.motion import discrete_action
 from physics_minefield.noise import bearing_shift
@@ -18,6 +19,10 @@ SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))
 BEARINGS = {"octant": 8, "fine": 16, "continuous": 2}  # observation values of each bearing encoding
 FLIP_ANGLE = {"octant": math.pi / 4, "fine": math.pi / 8, "continuous": math.pi / 4}  # radians of one bearing_flip
 MAX_TURN = math.pi / 2  # radians per decision at action +-1
+CONTROLLERS = ("steering", "moves", "differential", "bicycle")
+TRACK = 0.5  # cells between the differential drive's wheels
+WHEELBASE = 0.5  # cells between the bicycle model's axles
+MAX_STEER = math.radians(35.0)  # the bicycle model's steering angle at action +-1
 
 
 def heading_angle(octant: int) -> float:
@@ -48,6 +53,15 @@ class MinefieldContinuousEnv(MinefieldBase):
     ``controller="moves"``: ``Discrete(5)``, the five moves of ``Minefield-v0`` (turn by -90,
     -45, 0, +45, +90 degrees, then drive one move: 1 cell, or sqrt(2) on a diagonal) executed
     by the physics; ``info["action_mask"]`` marks the moves that stay on the field.
+    ``controller="differential"``: ``Box(-1, 1, (2,), float32)``, the left and right wheel speeds
+    (``speed`` at +1, backward at -1) of a differential drive with its wheels ``TRACK`` cells apart,
+    for ``decision_seconds``: it turns at (left - right) / TRACK while it drives.
+    ``controller="bicycle"``: ``Box(-1, 1, (2,), float32)``, the steering angle (``MAX_STEER`` at
+    +-1) and the throttle (``min_speed`` at -1 to ``speed`` at +1) of a car-like bicycle model with
+    axles ``WHEELBASE`` apart: it turns at v tan(angle) / WHEELBASE while it drives.
+    ``current`` (a spec of ``physics_minefield.currents``, e.g. ``"vortex=0.3"``) carries the vehicle
+    with the water at every physics substep, under every controller; a variant may override the
+    ``current`` method instead.
 
     ## Observation Space
     ``Box(0, 1, (5 + B,), float32)``:
@@ -97,6 +111,8 @@ class MinefieldContinuousEnv(MinefieldBase):
       ``reset`` options refused, and the spec states the horizon (``max_episode_steps``) for the
       wrappers that read it there.
       Then ``sonar_filter="map"``, the map filter, and ``map_posterior`` (the defaults unchanged).
+      Then the ``differential`` and ``bicycle`` controllers and the ``current`` argument (the defaults
+      unchanged: still water, and the same dynamics for steering and the five moves).
     """
 
     def __init__(
@@ -119,20 +135,24 @@ class MinefieldContinuousEnv(MinefieldBase):
         frame_size: int = 512,
         sonar_filter: int | str = 1,
         map_posterior: bool = False,
+        current: str = "",
     ) -> None:
         super().__init__(
             render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter, map_posterior
         )
-        self.controller = check("controller", controller, OneOf(("steering", "moves")))
+        self.controller = check("controller", controller, OneOf(CONTROLLERS))
+        self._flow = parse_current(current)
+        self.current_spec = current
         self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
         if not isinstance(speed_control, (bool, np.bool_)):
             raise MinefieldError(f"speed_control={speed_control!r} is not allowed: expected True or False")
         self.speed_control = bool(speed_control)
-        if self.speed_control and self.controller == "moves":
+        if self.speed_control and self.controller != "steering":
             raise MinefieldError(
-                "speed_control=True is not allowed with controller='moves': the five moves have no speed "
-                "action; use controller='steering'"
+                f"speed_control=True is not allowed with controller={self.controller!r}: it adds a speed action to "
+                "steering (the five moves have none, the wheels and the throttle set the speed); use "
+                "controller='steering'"
             )
         self.decision_seconds = float(check("decision_seconds", decision_seconds, Real(0.0, 10.0, low_open=True)))
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.decision_seconds}  # one frame a decision, real time
@@ -148,7 +168,8 @@ class MinefieldContinuousEnv(MinefieldBase):
         if self.controller == "moves":
             self.action_space = gym.spaces.Discrete(5)
         else:
-            self.action_space = gym.spaces.Box(-1.0, 1.0, (2 if self.speed_control else 1,), np.float32)
+            width = 2 if self.speed_control or self.controller != "steering" else 1
+            self.action_space = gym.spaces.Box(-1.0, 1.0, (width,), np.float32)
         self.observation_space = self._observation_box(5 + BEARINGS[self.bearing])
         self.angle = 0.0
 
@@ -156,15 +177,51 @@ class MinefieldContinuousEnv(MinefieldBase):
         self.angle = heading_angle(self.layout.heading)
 
     def _carry_out(self, action: Any) -> None:
-        turn, speed, distance = self._command(action)
+        if self.controller in ("steering", "moves"):
+            turn, speed, distance = self._command(action)
+            duration, turn_rate = distance / speed, 0.0
+        else:
+            turn, speed, turn_rate, duration = 0.0, *self._drive(action), self.decision_seconds
         self.angle = wrap_angle(self.angle + turn)
-        duration = distance / speed
+        dt = duration / self.substeps
         velocity = (speed * math.cos(self.angle), speed * math.sin(self.angle))
+        flow = self.current(self.world.position)
         for _ in range(self.substeps):
-            self.world.drive(velocity, duration / self.substeps)
+            moved = velocity if flow is None else (velocity[0] + flow[0], velocity[1] + flow[1])
+            self.world.drive(moved, dt)
             if self.world.contacts or self._at_target():
                 break
+            if turn_rate:
+                self.angle = wrap_angle(self.angle + turn_rate * dt)
+                velocity = (speed * math.cos(self.angle), speed * math.sin(self.angle))
+            if flow is not None:
+                flow = self.current(self.world.position)
         self.world.body.velocity = (0.0, 0.0)
+
+    def current(self, position: tuple[float, float]) -> tuple[float, float] | None:
+        """The water's velocity at ``position`` (cells per second, x and y), added to the vehicle's own at every
+        physics substep: the ``current`` argument's field, or None (still water). A variant may override it."""
+        return None if self._flow is None else self._flow(position, self.size)
+
+    def _drive(self, action: Any) -> tuple[float, float]:
+        """(forward speed in cells/s, turn rate in radians/s) of the differential drive or the bicycle model."""
+        a = self._box_action(action)
+        if self.controller == "differential":
+            left, right = self.speed * a[0], self.speed * a[1]
+            return (left + right) / 2.0, (left - right) / TRACK
+        speed = self.min_speed + (self.speed - self.min_speed) * (a[1] + 1.0) / 2.0
+        return speed, speed * math.tan(a[0] * MAX_STEER) / WHEELBASE
+
+    def _box_action(self, action: Any) -> np.ndarray:
+        """A continuous action as float64 values, refused unless it has the space's shape and lies in [-1, 1]."""
+        a = np.asarray(action)
+        a = a.astype(np.float64).reshape(-1) if a.dtype.kind in "iuf" else np.zeros(0)  # "0.5" is no action
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)) or np.any(np.abs(a) > 1.0):
+            raise MinefieldError(
+                f"action={action!r} is not allowed: expected {self.action_space.shape[0]} values in [-1, 1] "
+                "(scale or clip the policy's output to the action space)"
+            )
+        return a
 
     def _at_target(self) -> bool:
         return self._distance_to_target() <= self.target_radius
@@ -189,13 +246,7 @@ class MinefieldContinuousEnv(MinefieldBase):
             turn = (move - 2) * math.pi / 4
             octant = round((self.angle + turn) / (math.pi / 4))
             return turn, self.speed, math.sqrt(2.0) if octant % 2 else 1.0
-        a = np.asarray(action)
-        a = a.astype(np.float64).reshape(-1) if a.dtype.kind in "iuf" else np.zeros(0)  # "0.5" is no action
-        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)) or np.any(np.abs(a) > 1.0):
-            raise MinefieldError(
-                f"action={action!r} is not allowed: expected {self.action_space.shape[0]} values in [-1, 1] "
-                "(scale or clip the policy's output to the action space)"
-            )
+        a = self._box_action(action)
         speed = self.speed
         if self.speed_control:
             speed = self.min_speed + (self.speed - self.min_speed) * (a[1] + 1.0) / 2.0
@@ -206,7 +257,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         return math.hypot(self.layout.target[0] - x, self.layout.target[1] - y)
 
     def _valid_moves(self) -> np.ndarray:
-        if self.controller == "steering":
+        if self.controller != "moves":
             return np.ones(5, dtype=bool)
         x, y = self.world.position
         out = []

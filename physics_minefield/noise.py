@@ -9,7 +9,13 @@ A spec is a comma-separated list ``name=value`` applied in order, for example
 | ``sonar_mult`` | sigma | ``d' = d * exp(sigma * z)``, z ~ N(0, 1) (median d) |
 | ``sonar_dropout`` | p | with probability p: ``d' = inf`` (nothing in range: reads 0) |
 | ``sonar_echo`` | p | with probability p: ``d' = u * d``, u ~ U(0, 1) (a spurious nearer echo) |
+| ``sonar_drift`` | sigma, cells | ``d' = max(d + b, 0)``, a ray's bias ``b += sigma * z`` a reading (0 at reset) |
+| ``sonar_ar1`` | sigma, cells | ``d' = max(d + e, 0)``, ``e = 0.8 e + 0.6 sigma z`` a reading (AR(1), 0 at reset) |
 | ``bearing_flip`` | p | with probability p the bearing reads one sector to either side (even odds) |
+
+``sonar_drift`` and ``sonar_ar1`` are temporally correlated: a model with state (``Kind.stateful``) gets
+a dict of its own, emptied at every reset, as a fourth argument of its ``apply``. They declare no
+likelihood (a reading's error depends on the episode's past), so the map filter refuses them.
 
 A bearing sector is an octant; a sixteenth of the turn for the continuous world's fine
 bearing, and 45 degrees for its continuous (sin, cos) bearing.
@@ -50,6 +56,7 @@ class Kind:
     acts_on: str  # "sonar" (ray distances, in moves) or "bearing"
     apply: Apply | None = None  # sonar models: the noisy distances
     likelihood: Likelihood | None = None  # sonar models: p(reading | distance); None: the map filter refuses it
+    stateful: bool = False  # apply takes a 4th argument: the model's state, a dict emptied at every reset
 
 
 def _gauss(d: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
@@ -97,12 +104,30 @@ def _echo_likelihood(z: np.ndarray, d: np.ndarray, p: float) -> np.ndarray:
     return exact + spurious
 
 
+AR1 = 0.8  # sonar_ar1's correlation from one reading to the next
+
+
+def _drift(d: np.ndarray, sigma: float, rng: np.random.Generator, state: dict) -> np.ndarray:
+    bias = state.setdefault("bias", np.zeros(d.size))
+    bias += sigma * rng.standard_normal(d.size)
+    return np.maximum(d + bias, 0.0)
+
+
+def _ar1(d: np.ndarray, sigma: float, rng: np.random.Generator, state: dict) -> np.ndarray:
+    error = state.setdefault("error", np.zeros(d.size))
+    error *= AR1
+    error += sigma * math.sqrt(1.0 - AR1**2) * rng.standard_normal(d.size)
+    return np.maximum(d + error, 0.0)
+
+
 #: the registered models by name; ``register_noise`` adds one
 MODELS: dict[str, Kind] = {
     "sonar_gauss": Kind(0.0, None, "sonar", _gauss, _gauss_likelihood),
     "sonar_mult": Kind(0.0, None, "sonar", _mult, _mult_likelihood),
     "sonar_dropout": Kind(0.0, 1.0, "sonar", _dropout, _dropout_likelihood),
     "sonar_echo": Kind(0.0, 1.0, "sonar", _echo, _echo_likelihood),
+    "sonar_drift": Kind(0.0, None, "sonar", _drift, stateful=True),
+    "sonar_ar1": Kind(0.0, None, "sonar", _ar1, stateful=True),
     "bearing_flip": Kind(0.0, 1.0, "bearing"),
 }
 
@@ -160,12 +185,18 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
     return tuple(models)
 
 
-def noisy_distances(models: tuple[NoiseModel, ...], distances: list[float], rng: np.random.Generator) -> list[float]:
-    """Apply the sonar models to ray distances (in moves), in the order the spec gives them."""
+def noisy_distances(
+    models: tuple[NoiseModel, ...], distances: list[float], rng: np.random.Generator, states: dict | None = None
+) -> list[float]:
+    """Apply the sonar models to ray distances (in moves), in the order the spec gives them; ``states`` holds
+    each stateful model's state by name (the environment empties it at every reset)."""
     d = np.asarray(distances, dtype=np.float64)
     for model in models:
         if model.level != 0.0 and model.kind.acts_on == "sonar":
-            d = model.kind.apply(d, model.level, rng)
+            if model.kind.stateful:
+                d = model.kind.apply(d, model.level, rng, {} if states is None else states.setdefault(model.name, {}))
+            else:
+                d = model.kind.apply(d, model.level, rng)
     return d.tolist()
 
 

@@ -22,6 +22,7 @@ from falcon_core import ParameterError, TDFalcon
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
 from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
+from physics_minefield.lab.environments import check_spaces, class_path, observation_scaler
 from physics_minefield.lab.factories import make_agent, to_agent_action, to_env_action
 
 #: what ``learn`` takes as Stable-Baselines3 calls it (a training budget), against a transition
@@ -31,15 +32,12 @@ _TRAINING = {"total_timesteps", "callback", "progress_bar", "log_interval", "res
 def env_config_of(env: gym.Env) -> EnvConfig:
     """The lab's description of a minefield environment, read from the environment itself (through its wrappers)."""
     base = env.unwrapped
-    if isinstance(base, MinefieldContinuousEnv):
+    if type(base) is MinefieldContinuousEnv:
         kind = "continuous"
-    elif isinstance(base, MinefieldEnv):
+    elif type(base) is MinefieldEnv:
         kind = "discrete"
-    else:
-        raise ParameterError(
-            f"env={env!r} is not allowed: agent_for reads a minefield environment (Minefield-v0 or "
-            "MinefieldContinuous-v0, wrapped or not)"
-        )
+    else:  # a variant, or any other environment: named by its class, made with its own defaults
+        return EnvConfig(kind=class_path(type(base)))
     noise = ",".join(f"{model.name}={model.level!r}" for model in base.noise)
     values = {
         "kind": kind,
@@ -76,6 +74,7 @@ def agent_for(
         params=overrides,
         rules=tuple(rules or ()),
     )
+    check_spaces(config.env.kind, env.observation_space, env.action_space)
     agent = make_agent(config, seed, env)
     agent.context["env"] = dataclasses.asdict(config.env)
     agent.context["agent_for"] = {"resolved_params": dict(config.resolved), "rules": len(config.rules)}
@@ -91,6 +90,7 @@ class EnvAgent:
     def __init__(self, agent: TDFalcon, env: gym.Env, configuration: ExperimentConfig) -> None:
         self.agent = agent
         self.env = env
+        self._scale = observation_scaler(env.observation_space)  # into [0, 1] from the bounds (None: it is)
         self.configuration = configuration  # the lab's configuration this agent was built from
         self._given: tuple[object, object] | None = None  # the last action act gave, and the agent's own of it
 
@@ -99,10 +99,14 @@ class EnvAgent:
 
     def act(self, state: object, mask: object = None, explore: bool = True) -> int | np.ndarray:
         """The agent's action for ``state`` in the environment's own terms (see ``TDFalcon.act``)."""
-        chosen = self.agent.act(state, mask, explore)
+        chosen = self.agent.act(self._observed(state), mask, explore)
         given = to_env_action(self.env, chosen)
         self._given = (given, chosen)  # learn takes the action back as the agent chose it, not rounded twice
         return given
+
+    def _observed(self, observation: object) -> object:
+        """An observation of the environment as the agent reads it: scaled into [0, 1] by the space's bounds."""
+        return observation if self._scale is None else self._scale(observation)
 
     def _agent_action(self, action: object) -> object:
         """An environment's action in the agent's terms: the agent's own when it is the one ``act`` gave."""
@@ -122,6 +126,9 @@ class EnvAgent:
         for key in ("action", "next_action"):
             if transition.get(key) is not None:
                 transition[key] = self._agent_action(transition[key])
+        for key in ("state", "next_state"):
+            if key in transition:
+                transition[key] = self._observed(transition[key])
         return self.agent.learn(**transition)
 
     def predict(

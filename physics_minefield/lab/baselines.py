@@ -21,6 +21,7 @@ import numpy as np
 from falcon_core import Decision, EpsilonSchedule, ParameterError
 from physics_minefield.continuous import BEARINGS
 from physics_minefield.lab.config import DEEP_BASELINES, ExperimentConfig
+from physics_minefield.lab.environments import horizon, outcome
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.names import SONAR
 from physics_minefield.lab.rollout import Episode
@@ -71,9 +72,12 @@ def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int)
             self.records: list[dict] = []
             self._start = time.perf_counter_ns()
             self._env_ns = 0
+            self._return, self._steps = 0.0, 0
 
         def _on_step(self) -> bool:
-            for done, info in zip(self.locals["dones"], self.locals["infos"]):
+            for done, info, reward in zip(self.locals["dones"], self.locals["infos"], self.locals["rewards"]):
+                self._return += float(reward)
+                self._steps += 1
                 if not done:
                     continue
                 now = time.perf_counter_ns()
@@ -81,7 +85,10 @@ def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int)
                 env_ns = timed.env_ns - self._env_ns
                 self._start, self._env_ns = now, timed.env_ns
                 epsilon = float(getattr(self.model, "exploration_rate", 0.0))
-                episode = Episode(info, cycle_ns - env_ns, cycle_ns, int(info["steps"]), 0)
+                cut = bool(info.get("TimeLimit.truncated", False))
+                ended = outcome(info, not cut, cut)
+                episode = Episode(info, ended, self._return, cycle_ns - env_ns, cycle_ns, self._steps, 0)
+                self._return, self._steps = 0.0, 0
                 self.records.append(trial_record(run, len(self.records) + 1, episode, parameters, epsilon))
             return len(self.records) < episodes
 
@@ -162,7 +169,7 @@ def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[
     width = int(timed.observation_space.shape[0])
     agent = PolicyAgent(model, config.agent == "maskable-ppo", width, recurrent=config.agent == "recurrent-ppo")
     recorder = _episode_recorder(config.trials, run, timed, agent.n_nodes)
-    model.learn(total_timesteps=config.trials * config.env.max_steps, callback=recorder)
+    model.learn(total_timesteps=config.trials * horizon(timed), callback=recorder)
     return recorder.records, agent
 
 

@@ -46,6 +46,9 @@ def build_config(args: argparse.Namespace, defaults: dict, study: bool = False) 
     for f in _ENV_FIELDS:
         if getattr(args, f.name, None) is not None:
             env[f.name] = getattr(args, f.name)
+    if getattr(args, "env_arg", None):
+        kwargs = env.get("kwargs", {})
+        env["kwargs"] = {**(kwargs if isinstance(kwargs, dict) else {}), **dict(args.env_arg)}
     data["env"] = env
     params = dict(data.get("params", {}))
     for key in ("preset", *CHANNEL_PARAMS, *FLOAT_PARAMS):
@@ -265,7 +268,7 @@ def explain(args: argparse.Namespace) -> None:
 
 def env_given(args: argparse.Namespace) -> bool:
     """Whether any environment option was given on the command line."""
-    return any(getattr(args, f.name, None) is not None for f in _ENV_FIELDS)
+    return any(getattr(args, f.name, None) is not None for f in _ENV_FIELDS) or bool(getattr(args, "env_arg", None))
 
 
 def snapshot(args: argparse.Namespace) -> None:

@@ -6,12 +6,15 @@ Unknown keys are refused; every error names the parameter, the value and what is
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
+
+import gymnasium as gym
 
 from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
@@ -23,7 +26,6 @@ BASELINES = (*DEEP_BASELINES, "scripted")  # the deep-RL baselines and a rule
 MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
 #: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
 TASK_VALUES = {"paper": {"complement_state": MINEFIELD_SONAR}, "reference": {"complement_state": MINEFIELD_SONAR}}
-ENVS = ("discrete", "continuous")
 
 
 def size_unit(agent: str) -> str:
@@ -33,7 +35,8 @@ def size_unit(agent: str) -> str:
     return {"bp": "hidden units", "scripted": "(no size)"}.get(agent, "nodes")
 
 
-SONARS, CONTROLLERS, BEARINGS = ("grid", "continuous"), ("steering", "moves"), ("octant", "fine", "continuous")
+SONARS, BEARINGS = ("grid", "continuous"), ("octant", "fine", "continuous")
+CONTROLLERS = ("steering", "moves", "differential", "bicycle")  # the continuous world's vehicles
 
 
 #: environment arguments that only one of the two environments takes
@@ -49,6 +52,7 @@ ONLY = {
         "substeps",
         "sonar_range",
         "target_radius",
+        "current",
     ),
 }
 
@@ -63,11 +67,19 @@ def option(help: str, default: Any = None, option: str | None = None, choices: t
 class EnvConfig:
     """The task: which environment and its arguments (None: the environment's own default).
 
-    Each field is checked by the environment itself, so its ranges and choices live in one
-    place; a field of the other environment is refused.
+    ``kind`` names a stock world (``discrete``, ``continuous``), a registered Gymnasium id, ``module:Id-v0``
+    or ``module:Class`` (``physics_minefield.lab.environments``). The stock worlds take the fields below
+    (a field of the other world is refused); every environment takes ``kwargs``, passed to its
+    constructor as they are. Each value is checked by the environment itself, so its ranges and
+    choices live in one place.
     """
 
-    kind: str = option("discrete (Minefield-v0) or continuous (MinefieldContinuous-v0)", "discrete", "env", ENVS)
+    kind: str = option(
+        "discrete (Minefield-v0), continuous (MinefieldContinuous-v0), a registered Gymnasium id, module:Id-v0 "
+        "or module:Class",
+        "discrete",
+        "env",
+    )
     size: int = option("cells a side, in [4, 256]", 16)
     n_mines: int = option("mines, in [0, size^2 - 2]", 10, "mines")
     max_steps: int = option("decisions before a time-out, >= 1", 30)
@@ -82,7 +94,13 @@ class EnvConfig:
         "behind the map filter: five more observation entries, each ray's probability of an adjacent obstacle"
     )
     sonar_mode: str | None = option("discrete world: sonar readings in whole moves or not", None, "sonar", SONARS)
-    controller: str | None = option("continuous world: a steering angle or the five moves", None, None, CONTROLLERS)
+    controller: str | None = option(
+        "continuous world: a steering angle, the five moves, a differential drive (two wheel speeds) or a car-like "
+        "bicycle model (steering angle and throttle)",
+        None,
+        None,
+        CONTROLLERS,
+    )
     bearing: str | None = option("continuous world: 8 or 16 sectors, or (sin, cos)", None, None, BEARINGS)
     speed: float | None = option("continuous world: cells per second, in (0, 10]")
     min_speed: float | None = option("continuous world: slowest speed under speed control, cells/s")
@@ -91,36 +109,98 @@ class EnvConfig:
     substeps: int | None = option("continuous world: physics steps per decision, in [1, 1000]")
     sonar_range: float | None = option("continuous world: farthest sonar reading, in cells, >= 1")
     target_radius: float | None = option("continuous world: distance that counts as reaching the target, in cells")
+    current: str | None = option("continuous world: the water's flow, uniform=VX:VY, vortex=S or shear=S (cells/s)")
+    kwargs: Mapping[str, Any] = field(default_factory=dict)  # the environment's own arguments (--env-arg)
 
     def __post_init__(self) -> None:
-        check_choice("env", self.kind, ENVS)
-        other = "continuous" if self.kind == "discrete" else "discrete"
-        for name in ONLY[other]:
-            if getattr(self, name) is not None:
+        from physics_minefield.lab import environments
+
+        environments.entry(self.kind)  # refuses a name that names no environment
+        if not isinstance(self.kwargs, Mapping) or not all(isinstance(k, str) for k in self.kwargs):
+            raise ParameterError(
+                f"kwargs={self.kwargs!r} is not allowed: expected a table of the environment's arguments"
+            )
+        object.__setattr__(self, "kwargs", dict(self.kwargs))
+        fields = [f for f in dataclasses.fields(self) if f.name not in ("kind", "kwargs")]
+        if environments.is_stock(self.kind):
+            other = "continuous" if self.kind == "discrete" else "discrete"
+            for name in ONLY[other]:
+                if getattr(self, name) is not None:
+                    raise ParameterError(
+                        f"{name}={getattr(self, name)!r} is not allowed with env={self.kind!r}: it is an argument of "
+                        f"the {other} environment only"
+                    )
+            for name in sorted(set(self.kwargs) & {f.name for f in fields}):
                 raise ParameterError(
-                    f"{name}={getattr(self, name)!r} is not allowed with env={self.kind!r}: it is an argument of "
-                    f"the {other} environment only"
+                    f"kwargs has {name!r}, an option of the stock worlds: give it as --{name.replace('_', '-')} "
+                    f"(env.{name} in a TOML file)"
                 )
-        environment_class(self.kind)(**self.arguments()).close()  # the environment checks its own arguments
+            self.environment().close()  # the stock worlds check their own arguments and build no physics doing so
+        else:
+            for f in fields:
+                if getattr(self, f.name) != f.default:
+                    raise ParameterError(
+                        f"{f.name}={getattr(self, f.name)!r} is not allowed with env={self.kind!r}: the stock options "
+                        f"are the stock worlds'; pass the environment's own as --env-arg {f.name}=VALUE "
+                        "([env.kwargs] in a TOML file)"
+                    )
+            environments.check_arguments(self.kind, self.kwargs)
 
     def arguments(self) -> dict:
         """The keyword arguments of the environment's constructor."""
+        from physics_minefield.lab import environments
+
+        if not environments.is_stock(self.kind):
+            return dict(self.kwargs)
         names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", "sonar_filter", "map_posterior")
         names += ONLY[self.kind]
-        return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
+        return {**{name: getattr(self, name) for name in names if getattr(self, name) is not None}, **self.kwargs}
+
+    def environment(self) -> gym.Env:
+        """The environment, as the lab's agents read it (observations scaled into [0, 1] from its bounds)."""
+        from physics_minefield.lab import environments
+
+        return environments.for_agents(environments.make(self.kind, self.arguments()), self.kind)
+
+    def spaces(self) -> tuple[gym.Space, gym.Space]:
+        """The environment's observation and action spaces (made once a process)."""
+        from physics_minefield.lab import environments
+
+        return environments.spaces(self.kind, json.dumps(self.arguments(), sort_keys=True, default=str))
+
+    def argument(self, name: str) -> Any:
+        """The value this configuration gives the environment's argument ``name`` (None: its own default)."""
+        return self.arguments().get(name)
+
+    def with_argument(self, name: str, value: Any) -> EnvConfig:
+        """A copy that gives the environment's argument ``name`` this value (a stock option, or a kwarg)."""
+        from physics_minefield.lab import environments
+
+        if environments.is_stock(self.kind) and name in {f.name for f in dataclasses.fields(self)}:
+            return dataclasses.replace(self, **{name: value})
+        return dataclasses.replace(self, kwargs={**self.kwargs, name: value})
+
+    @property
+    def family(self) -> str | None:
+        """Which stock world the environment is or is built on (its class derives from it): "discrete",
+        "continuous", or None for any other environment."""
+        from physics_minefield.continuous import MinefieldContinuousEnv
+        from physics_minefield.env import MinefieldEnv
+        from physics_minefield.lab import environments
+
+        cls = environments.entry(self.kind)[0]
+        if issubclass(cls, MinefieldContinuousEnv):
+            return "continuous"
+        return "discrete" if issubclass(cls, MinefieldEnv) else None
 
     @property
     def steering(self) -> bool:
-        """True for the continuous world with a continuous steering action."""
-        return self.kind == "continuous" and self.controller in (None, "steering")
+        """True for an environment with a continuous action (the continuous world's steering)."""
+        from physics_minefield.lab import environments
 
-
-def environment_class(kind: str) -> type:
-    """The environment class of ``kind``."""
-    from physics_minefield.continuous import MinefieldContinuousEnv
-    from physics_minefield.env import MinefieldEnv
-
-    return {"discrete": MinefieldEnv, "continuous": MinefieldContinuousEnv}[kind]
+        if environments.is_stock(self.kind):
+            return self.kind == "continuous" and self.controller != "moves"
+        return isinstance(self.spaces()[1], gym.spaces.Box)
 
 
 @dataclass(frozen=True)
@@ -154,6 +234,16 @@ class ExperimentConfig:
                 f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
                 "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"
             )
+        if self.agent == "scripted" and self.env.controller in ("differential", "bicycle"):
+            raise ParameterError(
+                f"agent='scripted' is not allowed with controller={self.env.controller!r}: the rule steers or picks "
+                "moves; it drives no wheels or throttle"
+            )
+        if self.agent == "scripted" and self.env.family is None:
+            raise ParameterError(
+                f"agent='scripted' is not allowed with env={self.env.kind!r}: the rule reads a minefield's sonar and "
+                "bearing; run it on a minefield world or a variant built on one"
+            )
         given = bool(self.rules) or bool(self.rules_from)
         object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env, given))
         if isinstance(self.rules, (str, bytes, Mapping)) or not isinstance(self.rules, (list, tuple)):
@@ -180,7 +270,7 @@ class ExperimentConfig:
         from falcon_core.rules import parse_rules
         from physics_minefield.lab.names import action_names, feature_names
 
-        env = environment_class(self.env.kind)(**self.env.arguments())
+        env = self.env.environment()
         return parse_rules({"rule": list(self.rules)}, feature_names(env), action_names(env))
 
     def to_dict(self) -> dict:
@@ -257,7 +347,8 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     world = world_values(env) if named is None and chosen is None and agent == "da" else {}
     if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
         world = {**world, **preset_values("knowledge")}
-    merged = {**preset_values(preset), **TASK_VALUES.get(preset, {}), **world, **values}
+    task = TASK_VALUES.get(preset, {}) if env.family is not None else {}  # the minefield's sonar, where it has one
+    merged = {**preset_values(preset), **task, **world, **values}
     resolved = FalconParameters.build({}, merged)
     resolved.check_mode(selection, continuous)
     return {"preset": preset, **resolved.to_dict()}
@@ -268,8 +359,9 @@ def world_preset(env: EnvConfig) -> str | None:
     default): ``noisy`` in the grid world under sonar noise."""
     from physics_minefield.noise import parse_noise
 
-    noisy = any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(env.noise))
-    return "noisy" if noisy and env.kind == "discrete" else None
+    noise = env.argument("noise")
+    noisy = any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(noise or ""))
+    return "noisy" if noisy and env.family == "discrete" else None
 
 
 def world_values(env: EnvConfig) -> dict:
@@ -281,7 +373,7 @@ def world_values(env: EnvConfig) -> dict:
     moves, containment 0.99 and verification (margin 0.4) whose look-ups read only the boxes that
     contain the state. The grid world keeps the library's default.
     """
-    if env.kind != "continuous":
+    if env.family != "continuous":
         return {}
     if env.steering:
         from physics_minefield.sensors import SONAR_OFFSETS

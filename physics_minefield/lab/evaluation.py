@@ -39,7 +39,13 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
             decision_ns += episode.agent_ns
             decisions += episode.decisions
             explored += episode.explored
-            records.append({k: episode.info[k] for k in ("outcome", "steps", "shortest_distance")})
+            records.append(
+                {
+                    "outcome": episode.outcome,
+                    "steps": episode.info.get("steps", episode.decisions),
+                    "shortest_distance": episode.info.get("shortest_distance", ""),
+                }
+            )
     finally:
         agent.rng.bit_generator.state = saved
         if wins is not None:

@@ -20,6 +20,7 @@ from pathlib import Path
 from falcon_core import ParameterError
 from physics_minefield.lab.baselines import TRAINERS
 from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.environments import variant_source
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.trials import run_seeds, run_trials
 
@@ -47,6 +48,9 @@ def execute_run(config_dict: dict, run: int) -> RunResult:
     if config.evaluation_episodes:
         evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))
     agent.context = {"env": dataclasses.asdict(config.env)}  # the world it learned in, for video and explain
+    variant = variant_source(config.env.kind)
+    if variant is not None:
+        agent.context["variant"] = variant  # the environment's own code
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "agent.npz"
         agent.save(path)

@@ -6,17 +6,17 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core import BPQLearner, ParameterError, TDFalcon
-from physics_minefield.lab.config import ExperimentConfig, environment_class
+from physics_minefield.lab.config import ExperimentConfig
 
 
 def make_env(config: ExperimentConfig) -> gym.Env:
-    """The environment a configuration describes."""
-    return environment_class(config.env.kind)(**config.env.arguments())
+    """The environment a configuration describes, as the agents read it."""
+    return config.env.environment()
 
 
 def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | BPQLearner:
     """The agent a configuration describes, sized for ``env`` (starting from its rules, when it has some)."""
-    state_dim = int(env.observation_space.shape[0])
+    state_dim = int(np.prod(env.observation_space.shape))  # flattened, as the lab's environments are
     params = dict(config.resolved)
     if config.agent == "bp":
         return BPQLearner(state_dim, int(env.action_space.n), seed=seed, **params)

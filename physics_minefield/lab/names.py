@@ -7,10 +7,22 @@ import gymnasium as gym
 SONAR = ("left", "ahead-left", "ahead", "ahead-right", "right")  # the five rays, -90 to +90 degrees
 BEARINGS = ("ahead", "ahead-right", "right", "behind-right", "behind", "behind-left", "left", "ahead-left")
 MOVES = ("left90", "left45", "forward", "right45", "right90")  # the five moves, as Move 0..4
+#: the continuous actions of each vehicle of the continuous world
+VEHICLE_ACTIONS = {"differential": ("left wheel", "right wheel"), "bicycle": ("steering", "throttle")}
+
+
+def minefield(env: gym.Env) -> bool:
+    """Whether ``env`` is a minefield world (a stock one or a variant built on one): its values have these names."""
+    from physics_minefield.base import MinefieldBase
+
+    return isinstance(env.unwrapped, MinefieldBase)
 
 
 def feature_names(env: gym.Env) -> tuple[str, ...]:
-    """A name per observation value: ``sonar[ray]``, then the bearing (``bearing=octant`` for one-hot ones)."""
+    """A name per observation value: ``sonar[ray]``, then the bearing (``bearing=octant`` for one-hot ones);
+    ``x[i]`` in another environment."""
+    if not minefield(env):
+        return tuple(f"x[{i}]" for i in range(int(env.observation_space.shape[0])))
     sonar = tuple(f"sonar[{ray}]" for ray in SONAR)
     width = int(env.observation_space.shape[0]) - len(SONAR)
     if width == len(BEARINGS):
@@ -21,14 +33,23 @@ def feature_names(env: gym.Env) -> tuple[str, ...]:
 
 
 def action_names(env: gym.Env) -> tuple[str, ...]:
-    """A name per discrete move, or per dimension of the continuous action."""
+    """A name per discrete move, or per dimension of the continuous action (``action i``, ``a[i]`` elsewhere)."""
     if isinstance(env.action_space, gym.spaces.Discrete):
-        return MOVES
-    return ("steering", "speed")[: int(env.action_space.shape[0])]
+        return (
+            MOVES
+            if minefield(env) and env.action_space.n == len(MOVES)
+            else tuple(f"action{i}" for i in range(int(env.action_space.n)))
+        )
+    width = int(env.action_space.shape[0])
+    if not minefield(env):
+        return tuple(f"a[{i}]" for i in range(width))
+    return VEHICLE_ACTIONS.get(getattr(env.unwrapped, "controller", "steering"), ("steering", "speed"))[:width]
 
 
 def feature_ranges(env: gym.Env) -> tuple[tuple[float, float], ...]:
     """The values each observation can take: a sonar reads at least 1/(longest distance), bearings span [0, 1]."""
+    if not minefield(env):
+        return ((0.0, 1.0),) * int(env.observation_space.shape[0])
     world = env.unwrapped
     longest = getattr(world, "sonar_range", None) or world.size  # continuous sonar range, or the grid's side
     width = int(env.observation_space.shape[0]) - len(SONAR)

@@ -131,6 +131,24 @@ def param(text: str) -> tuple[str, object]:
     raise argparse.ArgumentTypeError(f"{key}={value!r} is not allowed: expected a value of type {kind}")
 
 
+def env_arg(text: str) -> tuple[str, object]:
+    """``KEY=VALUE``: an argument of the environment's constructor; VALUE read as a Python literal (a number,
+    true/false, none, a list) where it is one, else as a word."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE, for example current=0.3")
+    lowered = value.lower()
+    if lowered in ("true", "false"):
+        return key, lowered == "true"
+    if lowered == "none":
+        return key, None
+    try:
+        return key, ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        return key, value
+
+
 # ------------------------------------------------------------------------------- options from fields
 def field_type(f: dataclasses.Field) -> Callable[[str], object]:
     """The argument type of a generated option, read from the field's annotation (``int | str``: a whole
@@ -231,7 +249,18 @@ def env_options(
     skip = ({"noise"} if not noise else set()) | (set(WORLD_FIELDS) if not world else set())
     if not fields:
         skip |= {f.name for f in dataclasses.fields(EnvConfig)} - {"kind", "size", *(("n_mines",) if mines else ())}
-    add_field_options(parser.add_argument_group("environment"), EnvConfig, skip, none_means="the environment's own")
+    group = parser.add_argument_group("environment")
+    add_field_options(group, EnvConfig, skip, none_means="the environment's own")
+    if world:
+        group.add_argument(
+            "--env-arg",
+            type=env_arg,
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="an argument of the environment's own constructor, e.g. current=0.3 (repeatable; [env.kwargs] "
+            "in a TOML file)",
+        )
 
 
 def agent_options(parser: argparse.ArgumentParser) -> None:

@@ -83,6 +83,12 @@ def play_episode(agent: Agent, env: gym.Env, seed: int | None, trial: int, label
 
     ``env`` may be wrapped (as ``gymnasium.make`` returns it): scenes come from ``env.unwrapped``.
     """
+    if not callable(getattr(env.unwrapped, "scene", None)):
+        raise ParameterError(
+            f"env={type(env.unwrapped).__name__}: a video draws a minefield world's scene (env.scene()); this "
+            "environment has none: build it on MinefieldEnv or MinefieldContinuousEnv, or record its own "
+            "render() frames with gymnasium.wrappers.RecordVideo"
+        )
     obs, info = env.reset(seed=seed)
     prefix = f"{label}  " if label else ""
     scenes = [env.unwrapped.scene(hud=f"{prefix}episode {trial}  step 0")]

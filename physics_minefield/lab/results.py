@@ -20,6 +20,7 @@ from tqdm import tqdm
 from falcon_core import ParameterError, load_agent
 from falcon_core.io import load_archive
 from physics_minefield.lab.config import AGENTS, DEEP_BASELINES, ExperimentConfig
+from physics_minefield.lab.environments import variant_source
 from physics_minefield.lab.executors import Execution, Executor
 from physics_minefield.lab.stats import LATE_TRIALS, across_runs, blocks, interval, summarize, trials_to
 from physics_minefield.lab.storage import (
@@ -65,6 +66,7 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     folder = check_writable(out)
     existing = folder / "config.json"
     rules_from = agents_digest(config.rules_from) if config.rules_from else None
+    variant = variant_source(config.env.kind)
     if existing.exists():
         stored, made_by = _read_config(existing)
         # fill fields and parameters added since with today's defaults (a new one at its default changes
@@ -79,6 +81,8 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
             problem = f"results made by other code ({_describe(made_by)}; this code: {_describe(source())})"
         elif json.loads(existing.read_text()).get("rules_from_sha256") != rules_from:
             problem = f"results started from other rules (the agents in rules_from={config.rules_from!r} changed)"
+        elif (stored_variant := json.loads(existing.read_text()).get("variant")) != variant:
+            problem = f"results made by other environment code ({_variant(stored_variant)}; now: {_variant(variant)})"
         if problem is not None:
             if not force:
                 raise ConfigMismatchError(
@@ -92,6 +96,8 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     record = {"config": config.to_dict(), "versions": versions(), "source": source()}
     if rules_from is not None:
         record["rules_from_sha256"] = rules_from  # the source agents the rules are read from
+    if variant is not None:
+        record["variant"] = variant  # the environment's own code, beside the package's
     atomic_write_json(existing, record)
     return folder
 
@@ -111,6 +117,12 @@ def _read_config(path: Path) -> tuple[dict, dict]:
             "away or repair the file (--force never deletes results it cannot read)"
         ) from None
     return stored, made_by
+
+
+def _variant(variant: dict | None) -> str:
+    if not variant:
+        return "the package's own environment"
+    return f"{variant.get('class')} from {variant.get('files')}, sources {str(variant.get('sha256'))[:12]}"
 
 
 def _describe(made_by: dict) -> str:
@@ -307,6 +319,7 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
         "config": config.to_dict(),
         "versions": versions(),
         "source": source(),
+        "variant": variant_source(config.env.kind),
         "blocks": across_runs(per_run_blocks),
         "late_trials": min(config.trials, LATE_TRIALS),
         "late_success_per_run": [round(s["success"], 4) for s in late],

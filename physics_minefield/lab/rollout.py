@@ -15,6 +15,7 @@ import gymnasium as gym
 
 from falcon_core import Decision
 from falcon_core.agent import Agent
+from physics_minefield.lab.environments import outcome
 from physics_minefield.lab.factories import to_env_action
 
 
@@ -23,6 +24,8 @@ class Episode:
     """What one episode gave: its last step's info (outcome, steps, ...) and what it cost."""
 
     info: dict  # the info of the last step: "outcome", "steps", "shortest_distance", the pose
+    outcome: str  # how it ended (``environments.outcome``: the environment's word, or Gymnasium's is_success)
+    reward: float  # the return: the sum of its rewards
     agent_ns: int  # nanoseconds in the agent (act, and learn when learning)
     cycle_ns: int  # nanoseconds of the whole steps (the environment and the agent)
     decisions: int  # calls of act
@@ -60,10 +63,12 @@ def play(
     action = agent.act(obs, info.get("action_mask"), explore=explore)
     agent_ns = cycle_ns = clock() - t0
     decision, decisions, explored = agent.last_decision, 1, int(agent.last_decision.explored)
+    total = 0.0
     while True:
         t1 = clock()
         next_obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
         t2 = clock()
+        total += float(reward)
         done = terminated or truncated
         next_mask = None if terminated else info.get("action_mask")  # a time-out keeps its true mask
         next_action = None
@@ -82,7 +87,7 @@ def play(
         if after_step is not None:  # the environment is as the step left it: acting and learning do not touch it
             after_step(action, decision, info)
         if done:
-            return Episode(info, agent_ns, cycle_ns, decisions, explored)
+            return Episode(info, outcome(info, terminated, truncated), total, agent_ns, cycle_ns, decisions, explored)
         decisions += 1
         decision = agent.last_decision
         explored += int(decision.explored)

@@ -58,17 +58,27 @@ def settings(config: ExperimentConfig, measures: bool = True) -> str:
     """One paragraph: the task and the agent a configuration runs, in words (with how success is measured
     over runs unless ``measures`` is False)."""
     env = config.env
-    world = WORLDS[env.kind] + (f", {env.controller or 'steering'}" if env.kind == "continuous" else "")
+    if env.kind not in WORLDS:
+        arguments = ", ".join(f"{k}={v!r}" for k, v in env.kwargs.items()) or "its defaults"
+        task = f"The task: the environment `{env.kind}` ({arguments}; its code's SHA-256 is in `config.json`)"
+    else:
+        task = ""
+    world = WORLDS.get(env.kind, "") + (f", {env.controller or 'steering'}" if env.kind == "continuous" else "")
     noise = f"sensor noise `{env.noise}`" if env.noise else "noiseless sensors"
     if env.sonar_filter == "map":
         noise += " behind the map filter (an occupancy grid of the field)"
     elif env.sonar_filter != 1:
         noise += f" behind a line filter of {env.sonar_filter} readings"
     preset = config.resolved.get("preset")
+    if not task:
+        task = (
+            f"The task: drive a vehicle to its target through a field of {env.size} x {env.size} cells with "
+            f"{env.n_mines} mines, a new field every trial, in {env.max_steps} decisions at most ({world}; {noise}; "
+            f"{env.reward_scheme} reward)"
+        )
     return (
-        f"The task: drive a vehicle to its target through a field of {env.size} x {env.size} cells with "
-        f"{env.n_mines} mines, a new field every trial, in {env.max_steps} decisions at most ({world}; {noise}; "
-        f"{env.reward_scheme} reward). The agent: `{config.agent}`"
+        task
+        + f". The agent: `{config.agent}`"
         + (f" with the `{preset}` preset" if preset else "")
         + f"; base seed {config.seed}, seed group {config.seed_group}"
         + (

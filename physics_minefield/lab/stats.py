@@ -20,7 +20,7 @@ LATE_TRIALS = 1000  # the last trials of a run that its "late" figures summarize
 
 def normalized_steps(trials: Sequence[dict]) -> float:
     """Over successful trials: sum of steps / sum of shortest distances (1.0 = shortest paths)."""
-    wins = [t for t in trials if t["outcome"] == "success"]
+    wins = [t for t in trials if t["outcome"] == "success" and t["shortest_distance"] not in ("", None)]
     shortest = sum(float(t["shortest_distance"]) for t in wins)
     return sum(int(t["steps"]) for t in wins) / shortest if shortest else math.nan
 
@@ -40,6 +40,7 @@ def summarize(trials: Sequence[dict]) -> dict:
         "nodes": int(trials[-1]["nodes"]),
         "us_cycle": sum(float(t["us_cycle"]) * int(t["steps"]) for t in trials) / steps if steps else math.nan,
         "us_agent": sum(float(t["us_agent"]) * int(t["steps"]) for t in trials) / steps if steps else math.nan,
+        "return": sum(float(t.get("return") or 0.0) for t in trials) / n,  # results made before 0.4 kept none
     }
 
 

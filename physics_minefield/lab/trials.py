@@ -16,22 +16,35 @@ from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_agent, make_env
 from physics_minefield.lab.rollout import Episode, play
 
-TRIAL_COLUMNS = ("run", "trial", "outcome", "steps", "shortest_distance", "nodes", "epsilon", "us_cycle", "us_agent")
+TRIAL_COLUMNS = (
+    "run",
+    "trial",
+    "outcome",
+    "steps",
+    "shortest_distance",
+    "nodes",
+    "epsilon",
+    "us_cycle",
+    "us_agent",
+    "return",
+)
 
 
 def trial_record(run: int, trial: int, episode: Episode, nodes: int, epsilon: float) -> dict:
-    """The record of one trial (the columns of ``TRIAL_COLUMNS``): outcome, length, size, cost per step."""
-    steps = int(episode.info["steps"])
+    """The record of one trial (the columns of ``TRIAL_COLUMNS``): outcome, length, size, cost per step, return
+    (an environment that tells no shortest distance leaves it empty)."""
+    steps = int(episode.info.get("steps", episode.decisions))
     return {
         "run": run,
         "trial": trial,
-        "outcome": episode.info["outcome"],
+        "outcome": episode.outcome,
         "steps": steps,
-        "shortest_distance": episode.info["shortest_distance"],
+        "shortest_distance": episode.info.get("shortest_distance", ""),
         "nodes": nodes,
         "epsilon": round(epsilon, 6),
         "us_cycle": round(episode.cycle_ns / 1000 / max(steps, 1), 3),
         "us_agent": round(episode.agent_ns / 1000 / max(steps, 1), 3),
+        "return": round(episode.reward, 6),
     }
 
 
@@ -102,8 +115,8 @@ class RunCheckpoint:
 
     trial: int  # trials played
     agent_npz: bytes  # the agent's .npz archive (weights, its random state, the exploration schedule)
-    field_random: dict  # the environment's np_random state: the next fields
-    noise_random: dict  # the state of its noise generator
+    streams: dict  # every random stream of the environment by name: its np_random (the next fields), and each
+    #   NumPy generator it holds as an attribute (the noise draws, a variant's own streams)
 
     @classmethod
     def of(cls, agent: TDFalcon | BPQLearner, env: gym.Env, trial: int) -> RunCheckpoint:
@@ -113,7 +126,7 @@ class RunCheckpoint:
             path = Path(folder) / "agent.npz"
             agent.save(path)
             data = path.read_bytes()
-        return cls(trial, data, env.np_random.bit_generator.state, env.noise_random.bit_generator.state)
+        return cls(trial, data, {name: stream.bit_generator.state for name, stream in random_streams(env).items()})
 
     def restore(self, env: gym.Env) -> TDFalcon | BPQLearner:
         """The agent, and ``env`` (reset once with the run's seed) put back where the run stopped."""
@@ -121,9 +134,19 @@ class RunCheckpoint:
             path = Path(folder) / "agent.npz"
             path.write_bytes(self.agent_npz)
             agent = load_agent(path)
-        env.unwrapped.np_random.bit_generator.state = self.field_random
-        env.unwrapped.noise_random.bit_generator.state = self.noise_random
+        streams = random_streams(env.unwrapped)
+        for name, state in self.streams.items():
+            streams[name].bit_generator.state = state
         return agent
+
+
+def random_streams(env: gym.Env) -> dict[str, np.random.Generator]:
+    """The random streams of an environment: its ``np_random`` and every NumPy generator among its attributes
+    (a variant's own stream is kept by a checkpoint once it is an attribute of the environment)."""
+    streams = {"np_random": env.np_random}
+    streams.update({name: value for name, value in vars(env).items() if isinstance(value, np.random.Generator)})
+    streams.pop("_np_random", None)  # Gymnasium's own attribute behind np_random
+    return streams
 
 
 def transferred_rules(folder: str, run: int) -> list:

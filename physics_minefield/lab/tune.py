@@ -170,9 +170,14 @@ def with_values(base: ExperimentConfig, values: Mapping[str, object]) -> Experim
     triples = dict(base.resolved)
     for name, value in values.items():
         match = _TRIPLE.match(name)
-        if name.startswith("env."):
-            if name[4:] not in env:
-                raise ParameterError(f"space {name}: {name[4:]!r} is not an environment field")
+        if name.startswith("env.kwargs."):
+            env["kwargs"] = {**env["kwargs"], name[11:]: value}  # the environment's own argument
+        elif name.startswith("env."):
+            if name[4:] not in env or name[4:] == "kwargs":
+                raise ParameterError(
+                    f"space {name}: {name[4:]!r} is not an environment field (env.kwargs.NAME for the "
+                    "environment's own arguments)"
+                )
             env[name[4:]] = value
         elif match:
             triple = list(params.get(match[1], triples[match[1]]))

@@ -9,7 +9,6 @@ baseline (``scripted``, ``ppo``, ...).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -121,9 +120,12 @@ def noise_sweep(
     def config_of(a: str, g: int, level: float | None = None) -> ExperimentConfig:
         """Arm ``a`` in group ``g``: at a noise level, or (None) on the configuration's own sensor."""
         agent, params, behind = specs[a]
-        sonar_filter = base.env.sonar_filter if behind is None else behind
-        noise = base.env.noise if level is None else _noise(model, level, sonar_filter)
-        env = dataclasses.replace(base.env, noise=noise, sonar_filter=sonar_filter if noise else 1)
+        given = base.env.arguments()
+        sonar_filter = given.get("sonar_filter", 1) if behind is None else behind
+        noise = given.get("noise", "") if level is None else _noise(model, level, sonar_filter)
+        env = base.env.with_argument("noise", noise)
+        if "sonar_filter" in given or (noise and sonar_filter != 1):  # a variant may take no filter at all
+            env = env.with_argument("sonar_filter", sonar_filter if noise else 1)
         return base.replace(agent=agent, params=params, seed_group=g, env=env)
 
     if protocol == "train-noisy":
