@@ -2,7 +2,7 @@
 
 Subclasses supply small hooks (start the vehicle, carry out an action, sense, the valid-move mask, its pose
 in info) rather than copying the loop; a user's variant overrides the public ones: ``reward`` here, and the
-continuous world's ``current``.
+continuous world's ``water_velocity``.
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ class MinefieldContinuousEnv(MinefieldBase):
     axles ``WHEELBASE`` apart: it turns at v tan(angle) / WHEELBASE while it drives.
     ``current`` (a spec of ``physics_minefield.currents``, e.g. ``"vortex=0.3"``) carries the vehicle
     with the water at every physics substep, under every controller; a variant may override the
-    ``current`` method instead.
+    ``water_velocity`` method instead.
 
     ## Observation Space
     ``Box(0, 1, (5 + B,), float32)``:
@@ -142,7 +142,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         )
         self.controller = check("controller", controller, OneOf(CONTROLLERS))
         self._flow = parse_current(current)
-        self.current_spec = current
+        self.current = current
         self.speed = float(check("speed", speed, Real(0.0, 10.0, low_open=True)))
         self.min_speed = float(check("min_speed", min_speed, Real(0.0, self.speed, low_open=True)))
         if not isinstance(speed_control, (bool, np.bool_)):
@@ -185,7 +185,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         self.angle = wrap_angle(self.angle + turn)
         dt = duration / self.substeps
         velocity = (speed * math.cos(self.angle), speed * math.sin(self.angle))
-        flow = self.current(self.world.position)
+        flow = self.water_velocity(self.world.position)
         for _ in range(self.substeps):
             moved = velocity if flow is None else (velocity[0] + flow[0], velocity[1] + flow[1])
             self.world.drive(moved, dt)
@@ -195,10 +195,10 @@ class MinefieldContinuousEnv(MinefieldBase):
                 self.angle = wrap_angle(self.angle + turn_rate * dt)
                 velocity = (speed * math.cos(self.angle), speed * math.sin(self.angle))
             if flow is not None:
-                flow = self.current(self.world.position)
+                flow = self.water_velocity(self.world.position)
         self.world.body.velocity = (0.0, 0.0)
 
-    def current(self, position: tuple[float, float]) -> tuple[float, float] | None:
+    def water_velocity(self, position: tuple[float, float]) -> tuple[float, float] | None:
         """The water's velocity at ``position`` (cells per second, x and y), added to the vehicle's own at every
         physics substep: the ``current`` argument's field, or None (still water). A variant may override it."""
         return None if self._flow is None else self._flow(position, self.size)

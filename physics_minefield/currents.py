@@ -1,5 +1,5 @@
 """Water currents for the continuous world: the velocity of the water at a point, added to the vehicle's own
-at every physics substep (``MinefieldContinuousEnv(current=...)``, or a variant's own ``current`` method).
+at every physics substep (``MinefieldContinuousEnv(current=...)``, or a variant's own ``water_velocity`` method).
 
 A spec names one field and its strength in cells per second:
 

@@ -23,7 +23,7 @@ class TidalAUV(MinefieldContinuousEnv):
             raise ValueError(f"period={period!r} is not allowed: expected an integer >= 1")
         self.tide, self.period, self.energy = tide, period, energy
 
-    def current(self, position: tuple[float, float]) -> tuple[float, float]:
+    def water_velocity(self, position: tuple[float, float]) -> tuple[float, float]:
         turn = 2.0 * math.pi * self.steps / self.period
         return (self.tide * math.cos(turn), self.tide * math.sin(turn))
 

@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core import ParameterError, TDFalcon
+from falcon_core.loops import LoopBreaker
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
 from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
@@ -91,6 +92,7 @@ class EnvAgent:
         self.agent = agent
         self.env = env
         self._scale = observation_scaler(env.observation_space)  # into [0, 1] from the bounds (None: it is)
+        self._memories: dict[int, LoopBreaker] = {}  # predict's episode memories, one a row of a batch
         self.configuration = configuration  # the lab's configuration this agent was built from
         self._given: tuple[object, object] | None = None  # the last action act gave, and the agent's own of it
 
@@ -139,11 +141,27 @@ class EnvAgent:
         deterministic: bool = False,
     ) -> tuple[object, None]:
         """Stable-Baselines3's ``predict``: the action for one observation, or an array of them for a batch (a
-        vector environment's); exploring unless ``deterministic``. The agent keeps no recurrent state."""
+        vector environment's); exploring unless ``deterministic``. ``episode_start`` (one flag, or one a row)
+        starts an episode's memory afresh (``loop_break``); each row of a batch keeps a memory of its own."""
         batch = np.asarray(observation)
+        starts = np.zeros(1 if batch.ndim == 1 else len(batch), bool)
+        if episode_start is not None:
+            starts |= np.asarray(episode_start, dtype=bool).reshape(-1)[: starts.size]
         if batch.ndim == 1:
+            if starts[0]:
+                self.agent.begin_episode()
             return self.act(batch, explore=not deterministic), None
-        return np.array([self.act(row, explore=not deterministic) for row in batch]), None
+        own, actions = self.agent.loops, []
+        try:
+            for index, row in enumerate(batch):
+                if own is not None:  # the memory of this row's environment
+                    self.agent.loops = self._memories.setdefault(index, LoopBreaker(own.length))
+                    if starts[index]:
+                        self.agent.loops.begin()
+                actions.append(self.act(row, explore=not deterministic))
+        finally:
+            self.agent.loops = own
+        return np.array(actions), None
 
     def _train(
         self,

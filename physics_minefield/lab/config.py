@@ -169,8 +169,14 @@ class EnvConfig:
         return environments.spaces(self.kind, json.dumps(self.arguments(), sort_keys=True, default=str))
 
     def argument(self, name: str) -> Any:
-        """The value this configuration gives the environment's argument ``name`` (None: its own default)."""
-        return self.arguments().get(name)
+        """The value the environment's argument ``name`` takes: this configuration's, else (another
+        environment) its registration's or its constructor's default; None when none is known."""
+        from physics_minefield.lab import environments
+
+        given = self.arguments()
+        if name in given or environments.is_stock(self.kind):
+            return given.get(name)
+        return environments.default_argument(self.kind, name)
 
     def with_argument(self, name: str, value: Any) -> EnvConfig:
         """A copy that gives the environment's argument ``name`` this value (a stock option, or a kwarg)."""
@@ -347,6 +353,7 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     world = world_values(env) if named is None and chosen is None and agent == "da" else {}
     if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
         world = {**world, **preset_values("knowledge")}
+        world.pop("loop_break", None)  # measured with the knowledge preset: no gain (docs/method.md)
     task = TASK_VALUES.get(preset, {}) if env.family is not None else {}  # the minefield's sonar, where it has one
     merged = {**preset_values(preset), **task, **world, **values}
     resolved = FalconParameters.build({}, merged)
@@ -364,15 +371,22 @@ def world_preset(env: EnvConfig) -> str | None:
     return "noisy" if noisy and env.family == "discrete" else None
 
 
-def world_values(env: EnvConfig) -> dict:
-    """What the lab adds to DA's default in the continuous world: the best arm measured there.
+LOOP_RUN = 3  # the grid world's loop_break: chosen on seed group 0 by its worst run, confirmed on groups 4-6
 
-    With the steering action, random steering takes one of as many values as the world has sonar
+
+def world_values(env: EnvConfig) -> dict:
+    """What the lab adds to DA's default in each world: the best arm measured there.
+
+    In the grid world on clean sonar, loops broken at decision time: a decision that repeats a run of
+    ``LOOP_RUN`` (state, action) pairs of its episode takes a random other move (``loop_break``). With the
+    steering action, random steering takes one of as many values as the world has sonar
     rays, so that what is explored is what the sensor measured (the library's ``explore_lattice``;
     the number comes from the world), and the two-sided bound of the Q update. With the five
     moves, containment 0.99 and verification (margin 0.4) whose look-ups read only the boxes that
-    contain the state. The grid world keeps the library's default.
+    contain the state.
     """
+    if env.family == "discrete":
+        return {"loop_break": LOOP_RUN}
     if env.family != "continuous":
         return {}
     if env.steering:

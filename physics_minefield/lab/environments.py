@@ -133,6 +133,16 @@ def check_arguments(kind: str, arguments: Mapping) -> None:
         raise ParameterError(f"env={kind!r} does not take the arguments {dict(arguments)!r}: {error}") from None
 
 
+def default_argument(kind: str, name: str) -> object:
+    """The value an environment's argument takes when none is given: its registration's, else its
+    constructor's default (None when it has neither)."""
+    cls, env_id = entry(kind)
+    if env_id is not None and name in gym.registry[env_id].kwargs:
+        return gym.registry[env_id].kwargs[name]
+    parameter = inspect.signature(cls).parameters.get(name)
+    return None if parameter is None or parameter.default is inspect.Parameter.empty else parameter.default
+
+
 @functools.cache
 def spaces(kind: str, arguments_json: str) -> tuple[gym.Space, gym.Space]:
     """The observation and action spaces of ``kind`` made with these arguments (as JSON), made once a process

@@ -100,3 +100,20 @@ def test_stable_baselines3_evaluates_and_vectorises_it_as_a_model():
     vec = make_vec_env("Minefield-v0", n_envs=3, seed=0)
     actions, state = agent.predict(vec.reset(), deterministic=True)
     assert actions.shape == (3,) and state is None and all(0 <= a < 5 for a in actions)
+
+
+def test_the_clean_grid_breaks_loops_and_predict_starts_each_episode_s_memory_afresh():
+    env = gym.make("Minefield-v0")
+    agent = agent_for(env, seed=0)
+    assert agent.params.loop_break == 3  # the lab's default on the clean grid
+    assert agent_for(gym.make("Minefield-v0", noise="sonar_gauss=0.5")).params.loop_break is None
+    assert agent_for(gym.make("MinefieldContinuous-v0", controller="moves")).params.loop_break is None
+    obs, _ = env.reset(seed=0)
+    agent.predict(obs, deterministic=True)
+    assert agent.loops._recent  # the episode's memory holds the decision
+    agent.predict(obs, episode_start=np.array([True]), deterministic=True)
+    assert len(agent.loops._recent) == 1  # a new episode: only its own first decision
+    batch = np.stack([obs, obs])
+    agent.predict(batch, episode_start=np.array([True, True]), deterministic=True)
+    agent.predict(batch, deterministic=True)
+    assert [len(agent._memories[i]._recent) for i in (0, 1)] == [2, 2]  # one memory a row of the batch
