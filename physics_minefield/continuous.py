@@ -70,6 +70,7 @@ class MinefieldContinuousEnv(MinefieldBase):
     |-------|-------------|-----|-----|
     | 0-4 | sonar at -90 .. +90 deg: ``1 / max(d, 1)``, d in cells up to ``sonar_range`` (0: no echo) | 0 | 1 |
     | 5- | target bearing relative to the heading (B values, see below) | 0 | 1 |
+    | last | with ``target_distance=True``: ``1 / max(d, 1)``, d the distance to the target in cells | 0 | 1 |
 
     Bearing encodings: ``"octant"`` one-hot over 8 (B = 8), ``"fine"`` one-hot over 16 sectors
     (B = 16), ``"continuous"`` ((1 + sin)/2, (1 + cos)/2) of the relative angle (B = 2).
@@ -111,8 +112,8 @@ class MinefieldContinuousEnv(MinefieldBase):
       ``reset`` options refused, and the spec states the horizon (``max_episode_steps``) for the
       wrappers that read it there.
       Then ``sonar_filter="map"``, the map filter, and ``map_posterior`` (the defaults unchanged).
-      Then the ``differential`` and ``bicycle`` controllers and the ``current`` argument (the defaults
-      unchanged: still water, and the same dynamics for steering and the five moves).
+      Then the ``differential`` and ``bicycle`` controllers and the ``current`` and ``target_distance``
+      arguments (the defaults unchanged: still water, the same dynamics and observations).
     """
 
     def __init__(
@@ -136,6 +137,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         sonar_filter: int | str = 1,
         map_posterior: bool = False,
         current: str = "",
+        target_distance: bool = False,
     ) -> None:
         super().__init__(
             render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter, map_posterior
@@ -170,7 +172,10 @@ class MinefieldContinuousEnv(MinefieldBase):
         else:
             width = 2 if self.speed_control or self.controller != "steering" else 1
             self.action_space = gym.spaces.Box(-1.0, 1.0, (width,), np.float32)
-        self.observation_space = self._observation_box(5 + BEARINGS[self.bearing])
+        if not isinstance(target_distance, (bool, np.bool_)):
+            raise MinefieldError(f"target_distance={target_distance!r} is not allowed: expected True or False")
+        self.target_distance = bool(target_distance)
+        self.observation_space = self._observation_box(5 + BEARINGS[self.bearing] + self.target_distance)
         self.angle = 0.0
 
     def _start(self) -> None:
@@ -284,10 +289,12 @@ class MinefieldContinuousEnv(MinefieldBase):
         self._sonar = [r if r == 0.0 else max(r, floor) for r in sonar_readings(distances, "continuous")]
         if self.bearing == "continuous":
             self._bearing = ((1.0 + math.sin(relative)) / 2.0, (1.0 + math.cos(relative)) / 2.0)
-            return
-        sectors = BEARINGS[self.bearing]
-        sector = round(relative / (2 * math.pi / sectors)) % sectors
-        if self.bearing == "octant":
-            self._bearing = ONE_HOT_BEARINGS[sector]
         else:
-            self._bearing = tuple(1.0 if i == sector else 0.0 for i in range(sectors))
+            sectors = BEARINGS[self.bearing]
+            sector = round(relative / (2 * math.pi / sectors)) % sectors
+            if self.bearing == "octant":
+                self._bearing = ONE_HOT_BEARINGS[sector]
+            else:
+                self._bearing = tuple(1.0 if i == sector else 0.0 for i in range(sectors))
+        if self.target_distance:  # how far the target is, read as a sonar reads: 1 within one cell
+            self._bearing = (*self._bearing, 1.0 / max(self._distance_to_target(), 1.0))

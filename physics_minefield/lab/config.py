@@ -53,6 +53,7 @@ ONLY = {
         "sonar_range",
         "target_radius",
         "current",
+        "target_distance",
     ),
 }
 
@@ -110,6 +111,7 @@ class EnvConfig:
     sonar_range: float | None = option("continuous world: farthest sonar reading, in cells, >= 1")
     target_radius: float | None = option("continuous world: distance that counts as reaching the target, in cells")
     current: str | None = option("continuous world: the water's flow, uniform=VX:VY, vortex=S or shear=S (cells/s)")
+    target_distance: bool | None = option("continuous world: one more observation entry, 1 / the target's distance")
     kwargs: Mapping[str, Any] = field(default_factory=dict)  # the environment's own arguments (--env-arg)
 
     def __post_init__(self) -> None:

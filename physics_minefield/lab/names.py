@@ -24,12 +24,13 @@ def feature_names(env: gym.Env) -> tuple[str, ...]:
     if not minefield(env):
         return tuple(f"x[{i}]" for i in range(int(env.observation_space.shape[0])))
     sonar = tuple(f"sonar[{ray}]" for ray in SONAR)
-    width = int(env.observation_space.shape[0]) - len(SONAR)
+    distance = ("target distance",) if getattr(env.unwrapped, "target_distance", False) else ()
+    width = int(env.observation_space.shape[0]) - len(SONAR) - len(distance)
     if width == len(BEARINGS):
-        return sonar + tuple(f"bearing={b}" for b in BEARINGS)
+        return sonar + tuple(f"bearing={b}" for b in BEARINGS) + distance
     if width == 2:
-        return sonar + ("bearing sin", "bearing cos")
-    return sonar + tuple(f"bearing=sector{i}" for i in range(width))
+        return sonar + ("bearing sin", "bearing cos") + distance
+    return sonar + tuple(f"bearing=sector{i}" for i in range(width)) + distance
 
 
 def action_names(env: gym.Env) -> tuple[str, ...]:

@@ -172,3 +172,13 @@ def test_the_continuous_study_runs_every_arm_in_the_continuous_world_with_its_co
         )
         assert config["params"] == params
     assert (tmp_path / "continuous.md").read_text() == text
+
+
+def test_target_distance_adds_one_reading_that_grows_as_the_target_nears():
+    from physics_minefield.continuous import MinefieldContinuousEnv
+
+    plain, near = MinefieldContinuousEnv(), MinefieldContinuousEnv(target_distance=True)
+    assert near.observation_space.shape[0] == plain.observation_space.shape[0] + 1
+    obs, info = near.reset(seed=5)
+    assert np.array_equal(obs[:-1], plain.reset(seed=5)[0])  # v0's observation, one entry more
+    assert obs[-1] == pytest.approx(1.0 / max(info["shortest_distance"], 1.0), rel=1e-6)
