@@ -73,8 +73,8 @@ TUNE = {"agent": "da", "trials": 3000, "runs": 5}
 
 def train(args: argparse.Namespace) -> None:
     """Train one agent for some runs on each seed group; print each group's late success."""
+    from physics_minefield.lab.experiments import run_many
     from physics_minefield.lab.report import grouped
-    from physics_minefield.lab.results import run_many
     from physics_minefield.lab.run_report import write_run_report
 
     config = build_config(args, TRAIN)

@@ -1,61 +1,21 @@
 """Where independent runs execute: in this process, in a pool of local processes, or on a Dask cluster.
 
-Every run draws its seeds from ``(config.seed, run)``, so its result is the same on every executor.
+Every run draws its seeds from ``(config.seed, run)``, so its result is the same on every executor
+(what one run is lives in ``physics_minefield.lab.run``).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing
 import os
 import signal
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from pathlib import Path
 
 from falcon_core import ParameterError
-from physics_minefield.lab.baselines import TRAINERS
-from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.environments import variant_source
-from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.trials import run_seeds, run_trials
-
-
-@dataclass
-class RunResult:
-    """What one run produced: its trial records and its trained agent as ``.npz`` bytes."""
-
-    run: int
-    trials: list[dict]
-    agent_npz: bytes
-    seconds: float
-    evaluation: dict | None = None  # the greedy evaluation after training (None when switched off)
-
-
-def execute_run(config_dict: dict, run: int) -> RunResult:
-    """Run ``run`` of a configuration given as a dict (the picklable entry point of every executor)."""
-    config = ExperimentConfig.from_dict(config_dict)
-    start = time.perf_counter()
-    if config.agent in TRAINERS:
-        records, agent = TRAINERS[config.agent](config, run, run_seeds(config.seed, run, config.seed_group)[0])
-    else:
-        records, agent = run_trials(config, run)
-    evaluation = None
-    if config.evaluation_episodes:
-        evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))
-    agent.context = {"env": dataclasses.asdict(config.env)}  # the world it learned in, for video and explain
-    variant = variant_source(config.env.kind)
-    if variant is not None:
-        agent.context["variant"] = variant  # the environment's own code
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "agent.npz"
-        agent.save(path)
-        data = path.read_bytes()
-    return RunResult(run, records, data, time.perf_counter() - start, evaluation)
 
 
 class ClusterError(RuntimeError):
@@ -130,10 +90,6 @@ class Executor:
             self.processes = None
         if self.client is not None:
             self.client.close()
-
-    def run(self, tasks: list[tuple[str, dict, int]]) -> Iterator[tuple[str, RunResult]]:
-        """Yield (label, result) as runs finish."""
-        yield from self.map(execute_run, [(label, (config, run)) for label, config, run in tasks])
 
     def map(self, function: Callable, calls: list[tuple[object, tuple]]) -> Iterator[tuple[object, object]]:
         """Call ``function(*args)`` for every (key, args) where ``Execution`` says; yield (key, result) as each

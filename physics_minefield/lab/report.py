@@ -8,7 +8,6 @@ from pathlib import Path
 
 from physics_minefield.lab.config import ExperimentConfig, size_unit
 from physics_minefield.lab.stats import iqm_interval, performance_profile, probability_of_improvement
-from render.plots import plot_ranges
 
 COLUMNS = (
     "| agent | groups | runs | late success % | late IQM % [95% CI] | worst run % | runs >= 90% "
@@ -127,6 +126,8 @@ def comparison(summaries: dict[str, dict], groups: Sequence[int], root: Path) ->
         where = "group 0"
     else:
         where = ("held-out group " if len(measured) == 1 else "held-out groups ") + ",".join(map(str, measured))
+    from render.plots import plot_ranges  # matplotlib is imported where a figure is drawn, not with the command line
+
     profiles = {}
     for label, values in late.items():
         profile = performance_profile(values, PROFILE_THRESHOLDS)

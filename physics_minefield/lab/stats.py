@@ -12,7 +12,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.stats
 
 BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_cycle", "us_agent")
 LATE_TRIALS = 1000  # the last trials of a run that its "late" figures summarize
@@ -55,6 +54,8 @@ def blocks(trials: Sequence[dict], block: int) -> list[dict]:
 
 def interval(values: Sequence[float]) -> dict:
     """Mean, standard deviation, 95% confidence half-width (Student's t), min and max."""
+    import scipy.stats  # SciPy is imported where a statistic is computed, not with the command line
+
     x = np.asarray([v for v in values if not math.isnan(v)], dtype=np.float64)
     if x.size == 0:
         return {"mean": math.nan, "std": math.nan, "ci95": math.nan, "min": math.nan, "max": math.nan, "n": 0}
@@ -75,6 +76,8 @@ BOOTSTRAP_SEED = 0  # the bootstrap's own generator: a report is the same every 
 
 def iqm(values: Sequence[float]) -> float:
     """The interquartile mean: the mean of the middle half of the values (25% trimmed from each end)."""
+    import scipy.stats  # SciPy is imported where a statistic is computed, not with the command line
+
     return float(scipy.stats.trim_mean(np.asarray(values, dtype=np.float64), 0.25))
 
 
@@ -84,6 +87,8 @@ def iqm_interval(groups: Sequence[Sequence[float]]) -> dict:
     Each inner sequence is one stratum (a task, or a seed group): the bootstrap resamples runs
     within each stratum, so every resample keeps each stratum's number of runs.
     """
+    import scipy.stats
+
     strata = [np.asarray(g, dtype=np.float64) for g in groups if len(g)]
     pooled = np.concatenate(strata)
     if pooled.size < 2 or np.all(pooled == pooled[0]):
@@ -103,6 +108,8 @@ def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> dict:
 
     The Mann-Whitney statistic over all pairs of runs, divided by their number (Agarwal et al.).
     """
+    import scipy.stats
+
     a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
 
     def statistic(first: np.ndarray, second: np.ndarray, axis: int = -1) -> np.ndarray:

@@ -28,8 +28,9 @@ from falcon_core import ParameterError
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig, load_toml, option
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution, Executor
+from physics_minefield.lab.experiments import run_many
 from physics_minefield.lab.report import comparison, grouped, table
-from physics_minefield.lab.results import FolderLock, run_many
+from physics_minefield.lab.results import FolderLock
 from physics_minefield.lab.stats import LATE_TRIALS, summarize
 from physics_minefield.lab.storage import atomic_write_text, check_writable, source
 from physics_minefield.lab.trials import RunCheckpoint, play_stage

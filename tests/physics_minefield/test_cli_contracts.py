@@ -4,6 +4,8 @@ refused, files named as asked, agents of the other world refused. Each test fail
 import json
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,6 +13,7 @@ from commands import TINY, run_main
 
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.executors import ClusterError, Execution, Executor
+from physics_minefield.lab.run import execute_run
 from physics_minefield.noise import parse_noise
 
 
@@ -122,7 +125,7 @@ def test_a_cluster_lost_mid_run_is_one_error_not_a_traceback(monkeypatch):
     executor.client = type("Client", (), {"submit": lambda self, *a, **k: _LostFuture(), "cancel": lambda *a: None})()
     monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(futures))
     with pytest.raises(ClusterError, match="the cluster stopped answering.*run the same command again"):
-        list(executor.run([("x", {}, 0)]))
+        list(executor.map(execute_run, [("x", ({}, 0))]))
 
 
 def test_a_full_disk_loses_no_run_file_silently(tmp_path, capsys):
@@ -213,3 +216,17 @@ def test_every_tuner_setting_is_an_option_with_the_settings_default():
         3,
         "minefield-tune",
     )
+
+
+def test_the_command_line_starts_without_scipy_matplotlib_or_torch():
+    """``minefield --help`` loads only what the options need: the statistics, the plots and the baselines are
+    imported where a command uses them."""
+    code = (
+        "import sys, contextlib, io\n"
+        "from physics_minefield.lab.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n        main(['--help'])\n    except SystemExit:\n        pass\n"
+        "print(sorted(m for m in ('scipy', 'matplotlib', 'torch', 'optuna', 'cv2') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

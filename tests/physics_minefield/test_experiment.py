@@ -8,7 +8,8 @@ from falcon_core import ParameterError
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.results import BLOCK_COLUMNS, ConfigMismatchError, run_experiment
+from physics_minefield.lab.experiments import run_experiment
+from physics_minefield.lab.results import BLOCK_COLUMNS, ConfigMismatchError
 from physics_minefield.lab.stats import blocks, interval, normalized_steps, summarize
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials

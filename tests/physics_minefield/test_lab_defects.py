@@ -17,8 +17,9 @@ from commands import TINY, run_main
 from falcon_core import ParameterError, TDFalcon
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.experiments import run_experiment
 from physics_minefield.lab.recording import play_episode, snapshot
-from physics_minefield.lab.results import FolderLock, run_experiment
+from physics_minefield.lab.results import FolderLock
 from physics_minefield.lab.trials import run_trials
 from render.scene import Ray, Scene, interpolate
 

@@ -19,8 +19,9 @@ from falcon_core import ParameterError
 from physics_minefield.lab import storage
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.experiments import run_experiment
 from physics_minefield.lab.report import distribution, row
-from physics_minefield.lab.results import finished_runs, run_experiment
+from physics_minefield.lab.results import finished_runs
 from render.errors import RenderError
 from render.video import VideoWriter
 

@@ -19,7 +19,8 @@ from falcon_core import ParameterError
 from falcon_core.io import WriteError, atomic_write
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.results import ConfigMismatchError, FolderLock, finished_runs, run_experiment
+from physics_minefield.lab.experiments import run_experiment
+from physics_minefield.lab.results import ConfigMismatchError, FolderLock, finished_runs
 from physics_minefield.lab.storage import source
 
 CONFIG = ExperimentConfig(agent="da", trials=20, runs=2, evaluation_episodes=5, env=EnvConfig(size=6, n_mines=2))

@@ -7,7 +7,7 @@ from falcon_core import TDFalcon
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.results import run_experiment
+from physics_minefield.lab.experiments import run_experiment
 from physics_minefield.lab.trials import run_seeds
 
 SMALL = ExperimentConfig(agent="da", trials=25, runs=3, env=EnvConfig(size=8, n_mines=3), evaluation_episodes=10)

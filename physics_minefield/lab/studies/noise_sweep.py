@@ -20,7 +20,7 @@ from physics_minefield.lab.baselines import DEEP, require_baselines
 from physics_minefield.lab.config import AGENTS, BASELINES, ExperimentConfig, size_unit
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.results import run_many
+from physics_minefield.lab.experiments import run_many
 from physics_minefield.lab.stats import LATE_TRIALS, interval
 from physics_minefield.lab.storage import atomic_write_csv, read_csv
 from physics_minefield.lab.webpage import write_index

@@ -19,8 +19,8 @@ from falcon_core.presets import PRESETS
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
 from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.experiments import run_many
 from physics_minefield.lab.report import grouped, label_of, table
-from physics_minefield.lab.results import run_many
 from physics_minefield.lab.stats import summarize, trials_to
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.studies.reproduce import folder_name

@@ -1,0 +1,49 @@
+"""What one run is: an agent trained on its run's fields, evaluated greedily, and saved, from a configuration
+given as a plain dict (so that every executor can carry it to another process)."""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from physics_minefield.lab.baselines import TRAINERS
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.environments import variant_source
+from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
+from physics_minefield.lab.trials import run_seeds, run_trials
+
+
+@dataclass
+class RunResult:
+    """What one run produced: its trial records and its trained agent as ``.npz`` bytes."""
+
+    run: int
+    trials: list[dict]
+    agent_npz: bytes
+    seconds: float
+    evaluation: dict | None = None  # the greedy evaluation after training (None when switched off)
+
+
+def execute_run(config_dict: dict, run: int) -> RunResult:
+    """Run ``run`` of a configuration given as a dict (the picklable entry point of every executor)."""
+    config = ExperimentConfig.from_dict(config_dict)
+    start = time.perf_counter()
+    if config.agent in TRAINERS:
+        records, agent = TRAINERS[config.agent](config, run, run_seeds(config.seed, run, config.seed_group)[0])
+    else:
+        records, agent = run_trials(config, run)
+    evaluation = None
+    if config.evaluation_episodes:
+        evaluation = greedy_evaluation(agent, config, config.evaluation_episodes, evaluation_seed(config, run))
+    agent.context = {"env": dataclasses.asdict(config.env)}  # the world it learned in, for video and explain
+    variant = variant_source(config.env.kind)
+    if variant is not None:
+        agent.context["variant"] = variant  # the environment's own code
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "agent.npz"
+        agent.save(path)
+        data = path.read_bytes()
+    return RunResult(run, records, data, time.perf_counter() - start, evaluation)
