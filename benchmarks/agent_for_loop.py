@@ -20,13 +20,15 @@ import gymnasium as gym
 import numpy as np
 
 RULES = Path(__file__).resolve().parents[1] / "examples" / "minefield_rules.toml"
-#: each world: the Gymnasium id, its arguments, and whether the agent starts from the example's rules
+#: each world: the Gymnasium id, its arguments, whether the agent starts from the example's rules, and the
+#: parameters given to agent_for beside the lab's own ("grid-plain": the grid without breaking loops)
 WORLDS = {
-    "grid": ("Minefield-v0", {}, False),
-    "moves": ("MinefieldContinuous-v0", {"controller": "moves"}, False),
-    "rules": ("Minefield-v0", {}, True),
-    "noise": ("Minefield-v0", {"noise": "sonar_gauss=0.5"}, False),
-    "steering": ("MinefieldContinuous-v0", {}, False),
+    "grid": ("Minefield-v0", {}, False, {}),
+    "grid-plain": ("Minefield-v0", {}, False, {"loop_break": None}),
+    "moves": ("MinefieldContinuous-v0", {"controller": "moves"}, False, {}),
+    "rules": ("Minefield-v0", {}, True, {}),
+    "noise": ("Minefield-v0", {"noise": "sonar_gauss=0.5"}, False, {}),
+    "steering": ("MinefieldContinuous-v0", {}, False, {}),
 }
 GREEDY_EPISODES = 200
 
@@ -36,9 +38,9 @@ def one_seed(world: str, seed: int, trials: int) -> dict:
     import physics_minefield  # noqa: F401  (registers the ids)
     from physics_minefield.lab import agent_for
 
-    env_id, arguments, rules = WORLDS[world]
+    env_id, arguments, rules, overrides = WORLDS[world]
     env = gym.make(env_id, **arguments)
-    agent = agent_for(env, seed=seed, rules=RULES if rules else None)
+    agent = agent_for(env, seed=seed, rules=RULES if rules else None, **overrides)
     obs, info = env.reset(seed=seed)
     successes = []
     for _ in range(trials):

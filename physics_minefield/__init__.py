@@ -1,6 +1,7 @@
 """The minefield navigation task of Tan (2007) on a pymunk world, as two Gymnasium environments.
 
-Importing the package registers ``Minefield-v0`` and ``MinefieldContinuous-v0``; it loads
+Importing the package registers ``Minefield-v0`` and ``MinefieldContinuous-v0``, and the named
+harder variants of ``VARIANTS`` (each documented on its card in docs/environments.md); it loads
 gymnasium, pymunk and NumPy only. Experiments with agents live in ``physics_minefield.lab``.
 """
 
@@ -25,3 +26,21 @@ if "MinefieldContinuous-v0" not in registry:
         entry_point="physics_minefield.continuous:MinefieldContinuousEnv",
         additional_wrappers=_ONE_HORIZON,
     )
+
+#: named harder tasks, so that a study can name its task: id -> (entry point, arguments); the clean grid task is
+#: saturated (a scripted rule reaches 99.7%), these are not
+VARIANTS = {
+    "MinefieldNoisy-v0": ("physics_minefield.env:MinefieldEnv", {"noise": "sonar_gauss=1"}),
+    "MinefieldCorrelated-v0": ("physics_minefield.env:MinefieldEnv", {"noise": "sonar_ar1=1"}),
+    "MinefieldVortex-v0": (
+        "physics_minefield.continuous:MinefieldContinuousEnv",
+        {"controller": "moves", "current": "vortex=0.3"},
+    ),
+    "MinefieldShear-v0": (
+        "physics_minefield.continuous:MinefieldContinuousEnv",
+        {"controller": "moves", "current": "shear=0.4"},
+    ),
+}
+for _id, (_entry, _arguments) in VARIANTS.items():
+    if _id not in registry:
+        register(id=_id, entry_point=_entry, kwargs=_arguments, additional_wrappers=_ONE_HORIZON)

@@ -266,9 +266,10 @@ class MinefieldBase(gym.Env):
             return np.array([*self._sonar, *self._bearing, *self._adjacent], dtype=np.float32)
         return np.array([*self._sonar, *self._bearing], dtype=np.float32)
 
-    def _observation_box(self, width: int) -> gym.spaces.Box:
-        """The observation space of ``width`` sensor entries in [0, 1], and the map's five with ``map_posterior``."""
-        return gym.spaces.Box(0.0, 1.0, (width + (5 if self.map_posterior else 0),), np.float32)
+    def _observation_box(self, width: int, rays: int = 5) -> gym.spaces.Box:
+        """The observation space of ``width`` sensor entries in [0, 1], and one a ray (of ``rays``) with
+        ``map_posterior``."""
+        return gym.spaces.Box(0.0, 1.0, (width + (rays if self.map_posterior else 0),), np.float32)
 
     def _info(self) -> dict:
         info = {

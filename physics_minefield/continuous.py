@@ -15,7 +15,14 @@ from physics_minefield.motion import discrete_action
 from physics_minefield.noise import bearing_shift
 from physics_minefield.sensors import ONE_HOT_BEARINGS, sonar_distances, sonar_readings
 
-SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))
+SONAR_ANGLES = tuple(math.radians(a) for a in (-90, -45, 0, 45, 90))  # the default five rays
+
+
+def sonar_angles(rays: int) -> tuple[float, ...]:
+    """``rays`` ray directions in radians relative to the heading, evenly spread from -90 to +90 degrees."""
+    return SONAR_ANGLES if rays == 5 else tuple(math.radians(-90.0 + 180.0 * i / (rays - 1)) for i in range(rays))
+
+
 BEARINGS = {"octant": 8, "fine": 16, "continuous": 2}  # observation values of each bearing encoding
 FLIP_ANGLE = {"octant": math.pi / 4, "fine": math.pi / 8, "continuous": math.pi / 4}  # radians of one bearing_flip
 MAX_TURN = math.pi / 2  # radians per decision at action +-1
@@ -70,6 +77,9 @@ class MinefieldContinuousEnv(MinefieldBase):
     |-------|-------------|-----|-----|
     | 0-4 | sonar at -90 .. +90 deg: ``1 / max(d, 1)``, d in cells up to ``sonar_range`` (0: no echo) | 0 | 1 |
     | 5- | target bearing relative to the heading (B values, see below) | 0 | 1 |
+
+    With ``sonar_rays=R`` (odd, 3-31; default 5) the sonar has R rays evenly spread over -90 .. +90
+    degrees, entries 0 to R - 1, and the bearing follows them.
     | last | with ``target_distance=True``: ``1 / max(d, 1)``, d the distance to the target in cells | 0 | 1 |
 
     Bearing encodings: ``"octant"`` one-hot over 8 (B = 8), ``"fine"`` one-hot over 16 sectors
@@ -112,8 +122,8 @@ class MinefieldContinuousEnv(MinefieldBase):
       ``reset`` options refused, and the spec states the horizon (``max_episode_steps``) for the
       wrappers that read it there.
       Then ``sonar_filter="map"``, the map filter, and ``map_posterior`` (the defaults unchanged).
-      Then the ``differential`` and ``bicycle`` controllers and the ``current`` and ``target_distance``
-      arguments (the defaults unchanged: still water, the same dynamics and observations).
+      Then the ``differential`` and ``bicycle`` controllers and the ``current``, ``target_distance`` and
+      ``sonar_rays`` arguments (the defaults unchanged: still water, the same dynamics and observations).
     """
 
     def __init__(
@@ -138,6 +148,7 @@ class MinefieldContinuousEnv(MinefieldBase):
         map_posterior: bool = False,
         current: str = "",
         target_distance: bool = False,
+        sonar_rays: int = 5,
     ) -> None:
         super().__init__(
             render_mode, size, n_mines, max_steps, reward_scheme, noise, frame_size, sonar_filter, map_posterior
@@ -175,7 +186,12 @@ class MinefieldContinuousEnv(MinefieldBase):
         if not isinstance(target_distance, (bool, np.bool_)):
             raise MinefieldError(f"target_distance={target_distance!r} is not allowed: expected True or False")
         self.target_distance = bool(target_distance)
-        self.observation_space = self._observation_box(5 + BEARINGS[self.bearing] + self.target_distance)
+        self.sonar_rays = check("sonar_rays", sonar_rays, Integer(3, 31))
+        if self.sonar_rays % 2 == 0:
+            raise MinefieldError(f"sonar_rays={sonar_rays!r} is not allowed: expected an odd number (one ray ahead)")
+        self.sonar_angles = sonar_angles(self.sonar_rays)
+        width = self.sonar_rays + BEARINGS[self.bearing] + self.target_distance
+        self.observation_space = self._observation_box(width, self.sonar_rays)
         self.angle = 0.0
 
     def _start(self) -> None:
@@ -276,7 +292,7 @@ class MinefieldContinuousEnv(MinefieldBase):
 
     def _sense(self) -> None:
         position = self.world.position
-        directions = [(math.cos(self.angle + a), math.sin(self.angle + a)) for a in SONAR_ANGLES]
+        directions = [(math.cos(self.angle + a), math.sin(self.angle + a)) for a in self.sonar_angles]
         distances, self._sonar_ends = sonar_distances(self.world, position, directions, self.sonar_range)
         tx, ty = self.layout.target
         relative = math.atan2(ty - position[1], tx - position[0]) - self.angle

@@ -23,7 +23,7 @@ from physics_minefield.continuous import BEARINGS
 from physics_minefield.lab.config import DEEP_BASELINES, ExperimentConfig
 from physics_minefield.lab.environments import horizon, outcome
 from physics_minefield.lab.factories import make_env
-from physics_minefield.lab.names import SONAR
+from physics_minefield.lab.names import rays
 from physics_minefield.lab.rollout import Episode
 from physics_minefield.lab.trials import play_stage, trial_record
 
@@ -188,10 +188,12 @@ class ScriptedAgent:
         b: sorted(range(5), key=lambda m, b=b: (min((m - 2 - b) % 8, (b - m + 2) % 8), abs(m - 2))) for b in range(8)
     }
 
-    def __init__(self, state_dim: int, steering: bool = False, bearing: str = "octant") -> None:
+    def __init__(self, state_dim: int, steering: bool = False, bearing: str = "octant", rays: int = 5) -> None:
         self.state_dim = state_dim
         self.steering = steering
         self.bearing = bearing
+        self.rays = rays
+        self._ray_of_move = [round(move * (rays - 1) / 4) for move in range(5)]  # the ray nearest each move
         self.rng = np.random.default_rng(0)
         self.exploration = EpsilonSchedule(0.0, 0.0, 0.0)
         self.backend = "rule"
@@ -209,7 +211,7 @@ class ScriptedAgent:
 
     def _octant(self, obs: np.ndarray) -> int:
         """The target's relative bearing as an octant, 0 ahead, counted clockwise."""
-        bearing = obs[len(SONAR) : len(SONAR) + BEARINGS[self.bearing]]
+        bearing = obs[self.rays : self.rays + BEARINGS[self.bearing]]
         if self.bearing == "octant":
             return int(np.argmax(bearing)) if bearing.any() else 0
         if self.bearing == "fine":
@@ -221,7 +223,7 @@ class ScriptedAgent:
     def _move(self, obs: np.ndarray, valid: np.ndarray) -> int:
         ranked = self.PREFERENCE[self._octant(obs)]
         for move in ranked:
-            if valid[move] and obs[move] < 1.0:
+            if valid[move] and obs[self._ray_of_move[move]] < 1.0:
                 return move
         return next((m for m in ranked if valid[m]), ranked[0])
 
@@ -238,7 +240,8 @@ def play_scripted(config: ExperimentConfig, run: int, env_seed: int) -> tuple[li
     """The scripted rule on the run's fields (the same fields the learning agents train on: ``play_stage``
     draws them from the run's seeds, which give ``env_seed``)."""
     env = make_env(config)
-    agent = ScriptedAgent(int(env.observation_space.shape[0]), config.env.steering, config.env.bearing or "octant")
+    width, bearing = int(env.observation_space.shape[0]), config.env.argument("bearing") or "octant"
+    agent = ScriptedAgent(width, config.env.steering, bearing, rays(env))
     records, agent, _ = play_stage(config, run, agent=agent)
     return records, agent
 

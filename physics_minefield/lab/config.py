@@ -54,6 +54,7 @@ ONLY = {
         "target_radius",
         "current",
         "target_distance",
+        "sonar_rays",
     ),
 }
 
@@ -112,6 +113,7 @@ class EnvConfig:
     target_radius: float | None = option("continuous world: distance that counts as reaching the target, in cells")
     current: str | None = option("continuous world: the water's flow, uniform=VX:VY, vortex=S or shear=S (cells/s)")
     target_distance: bool | None = option("continuous world: one more observation entry, 1 / the target's distance")
+    sonar_rays: int | None = option("continuous world: sonar rays spread over -90..+90 degrees, odd, in [3, 31]")
     kwargs: Mapping[str, Any] = field(default_factory=dict)  # the environment's own arguments (--env-arg)
 
     def __post_init__(self) -> None:
@@ -392,9 +394,7 @@ def world_values(env: EnvConfig) -> dict:
     if env.family != "continuous":
         return {}
     if env.steering:
-        from physics_minefield.sensors import SONAR_OFFSETS
-
-        return {"explore_lattice": len(SONAR_OFFSETS), "bound": "both"}
+        return {"explore_lattice": env.argument("sonar_rays") or 5, "bound": "both"}
     return {"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}
 
 

@@ -18,14 +18,27 @@ def minefield(env: gym.Env) -> bool:
     return isinstance(env.unwrapped, MinefieldBase)
 
 
+def rays(env: gym.Env) -> int:
+    """How many sonar rays a minefield world has (five in the grid world and by default)."""
+    return int(getattr(env.unwrapped, "sonar_rays", len(SONAR)))
+
+
+def sonar_names(env: gym.Env) -> tuple[str, ...]:
+    """The rays' names: the five by their words, more by their angles (``sonar[-67.5]``)."""
+    count = rays(env)
+    if count == len(SONAR):
+        return tuple(f"sonar[{ray}]" for ray in SONAR)
+    return tuple(f"sonar[{-90.0 + 180.0 * i / (count - 1):+g}]" for i in range(count))
+
+
 def feature_names(env: gym.Env) -> tuple[str, ...]:
     """A name per observation value: ``sonar[ray]``, then the bearing (``bearing=octant`` for one-hot ones);
     ``x[i]`` in another environment."""
     if not minefield(env):
         return tuple(f"x[{i}]" for i in range(int(env.observation_space.shape[0])))
-    sonar = tuple(f"sonar[{ray}]" for ray in SONAR)
+    sonar = sonar_names(env)
     distance = ("target distance",) if getattr(env.unwrapped, "target_distance", False) else ()
-    width = int(env.observation_space.shape[0]) - len(SONAR) - len(distance)
+    width = int(env.observation_space.shape[0]) - len(sonar) - len(distance)
     if width == len(BEARINGS):
         return sonar + tuple(f"bearing={b}" for b in BEARINGS) + distance
     if width == 2:
@@ -53,5 +66,5 @@ def feature_ranges(env: gym.Env) -> tuple[tuple[float, float], ...]:
         return ((0.0, 1.0),) * int(env.observation_space.shape[0])
     world = env.unwrapped
     longest = getattr(world, "sonar_range", None) or world.size  # continuous sonar range, or the grid's side
-    width = int(env.observation_space.shape[0]) - len(SONAR)
-    return ((1.0 / longest, 1.0),) * len(SONAR) + ((0.0, 1.0),) * width
+    width = int(env.observation_space.shape[0]) - rays(env)
+    return ((1.0 / longest, 1.0),) * rays(env) + ((0.0, 1.0),) * width

@@ -182,3 +182,25 @@ def test_target_distance_adds_one_reading_that_grows_as_the_target_nears():
     obs, info = near.reset(seed=5)
     assert np.array_equal(obs[:-1], plain.reset(seed=5)[0])  # v0's observation, one entry more
     assert obs[-1] == pytest.approx(1.0 / max(info["shortest_distance"], 1.0), rel=1e-6)
+
+
+def test_more_sonar_rays_are_named_by_angle_and_read_by_the_rule_and_the_lattice():
+    from physics_minefield.continuous import MinefieldContinuousEnv
+    from physics_minefield.lab.baselines import ScriptedAgent
+    from physics_minefield.lab.config import EnvConfig, resolved_params
+    from physics_minefield.lab.names import feature_names
+
+    env = MinefieldContinuousEnv(sonar_rays=9, sonar_range=24.0)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (9 + 8,) and len(env.scene().rays) == 9
+    names = feature_names(env)
+    assert names[:3] == ("sonar[-90]", "sonar[-67.5]", "sonar[-45]") and names[9] == "bearing=ahead"
+    rule = ScriptedAgent(17, rays=9)
+    blocked = np.zeros(17)
+    blocked[4] = 1.0  # the ray straight ahead (of nine) reads an adjacent obstacle
+    blocked[9] = 1.0  # the target straight ahead
+    assert rule.act(blocked) != 2  # so the rule does not drive forward
+    steering = EnvConfig(kind="continuous", sonar_rays=9)
+    assert resolved_params("da", {}, steering)["explore_lattice"] == 9  # one random steering value a ray
+    with pytest.raises(MinefieldError, match="sonar_rays=6"):
+        MinefieldContinuousEnv(sonar_rays=6)
