@@ -6,7 +6,9 @@
 The earlier commit is checked out into a temporary git worktree and its kernel built there
 (``python setup.py build_ext --inplace``); each round runs one process per tree that trains the
 same DA agent (seed group 0, run 0) and times ``act`` + ``learn`` through the public API at its
-trained size. Prints the medians and their ratio; writes ``benchmarks/compare_builds.json``.
+trained size, and one that times the stock environments' ``step`` (random valid actions, the
+median over 20,000 steps, the best of three). Prints the medians and their ratios; writes
+``benchmarks/compare_builds.json``.
 """
 
 from __future__ import annotations
@@ -37,9 +39,23 @@ print(json.dumps({{"nodes": trained.n_nodes, "us": min(steady_step_cost(trained)
 """
 
 
-def measure(tree: Path, trials: int) -> dict:
+MEASURE_ENV = """
+import json, sys
+sys.path.insert(0, {tree!r}); sys.path.insert(0, {tree!r} + "/benchmarks")
+import numpy as np
+import physics_minefield
+assert physics_minefield.__file__.startswith({tree!r}), physics_minefield.__file__
+from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
+from run import median_us, stepper
+worlds = {{"discrete": MinefieldEnv(), "continuous": MinefieldContinuousEnv()}}
+print(json.dumps({{name: min(median_us(stepper(env, np.random.default_rng(0)), 20000) for _ in range(3))
+                  for name, env in worlds.items()}}))
+"""
+
+
+def measure(tree: Path, trials: int, template: str = MEASURE) -> dict:
     """One process: train in ``tree``'s code and time its steps (the best of three medians)."""
-    code = MEASURE.format(tree=str(tree), trials=trials)
+    code = template.format(tree=str(tree), trials=trials)
     out = subprocess.run([sys.executable, "-c", code], cwd=tempfile.gettempdir(), capture_output=True, text=True)
     if out.returncode:
         raise SystemExit(f"measuring {tree} failed:\n{out.stderr}")
@@ -59,11 +75,26 @@ def main() -> None:
             subprocess.run(
                 [sys.executable, "setup.py", "build_ext", "--inplace"], cwd=old, check=True, capture_output=True
             )
-            rounds = [{"old": measure(old, args.trials), "new": measure(ROOT, args.trials)} for _ in range(args.rounds)]
+            rounds = [
+                {
+                    "old": measure(old, args.trials),
+                    "new": measure(ROOT, args.trials),
+                    "old_env": measure(old, 0, MEASURE_ENV),
+                    "new_env": measure(ROOT, 0, MEASURE_ENV),
+                }
+                for _ in range(args.rounds)
+            ]
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], check=False)
     old_us = statistics.median(r["old"]["us"] for r in rounds)
     new_us = statistics.median(r["new"]["us"] for r in rounds)
+    steps = {
+        world: {
+            "old_us": statistics.median(r["old_env"][world] for r in rounds),
+            "new_us": statistics.median(r["new_env"][world] for r in rounds),
+        }
+        for world in rounds[0]["new_env"]
+    }
     result = {
         "commit": args.commit,
         "trials": args.trials,
@@ -71,11 +102,17 @@ def main() -> None:
         "old_us": old_us,
         "new_us": new_us,
         "speed_up": old_us / new_us,
+        "env_step": steps,
     }
     print(
         f"DA act + learn at {rounds[0]['new']['nodes']} nodes: {args.commit} {old_us:.2f} us, this tree "
         f"{new_us:.2f} us: {old_us / new_us:.2f}x"
     )
+    for world, step in steps.items():
+        print(
+            f"{world} env.step: {args.commit} {step['old_us']:.2f} us, this tree {step['new_us']:.2f} us: "
+            f"{step['new_us'] / step['old_us']:.3f} of the earlier time"
+        )
     (ROOT / "benchmarks" / "compare_builds.json").write_text(json.dumps(result, indent=1) + "\n")
 
 

@@ -2,7 +2,8 @@
 
 Subclasses supply small hooks (start the vehicle, carry out an action, sense, the valid-move mask, its pose
 in info) rather than copying the loop; a user's variant overrides the public ones: ``reward`` here, and the
-continuous world's ``water_velocity``.
+continuous world's ``water_velocity``, ``draw_field`` (where the vehicle, the target and the
+mines go) and ``obstacles`` (solid shapes beside the mines).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from physics_minefield.filtering import RayFilter
 from physics_minefield.layout import Layout, check_field, draw_layout, layout_from_options
 from physics_minefield.mapping import ONE_MOVE, OccupancyMap
 from physics_minefield.noise import noisy_distances, parse_noise
+from physics_minefield.obstacles import Obstacle
 from physics_minefield.world import MINE, MINE_RADIUS, WALL, MinefieldWorld
 from render.scene import Ray, Scene
 
@@ -123,8 +125,11 @@ class MinefieldBase(gym.Env):
         if "layout" in options:
             self.layout = layout_from_options(options["layout"], self.size)
         else:
-            self.layout = draw_layout(self.np_random, self.size, self.n_mines)
+            self.layout = self.draw_field(self.np_random)
         self.world.set_field(self.layout.mines, self.layout.vehicle)
+        placed = self.obstacles()
+        if placed or self.world.obstacle_shapes():
+            self.world.set_obstacles(placed)
         self._ray_filter.clear((self.layout.vehicle, self.layout.target))
         self._start()
         self.steps, self.outcome = 0, None
@@ -157,6 +162,18 @@ class MinefieldBase(gym.Env):
         else:
             self._settle()  # a time-out is no terminal state: it keeps its true mask
         return self._observation(), reward, terminated, self.outcome == "timeout", self._info()
+
+    def draw_field(self, rng: np.random.Generator) -> Layout:
+        """A new field: the vehicle's cell, the target's and the mines' (``physics_minefield.layout.Layout``),
+        drawn from ``rng`` (the environment's own field stream). The stock rule draws each uniformly over the
+        free cells; a variant with placement rules of its own overrides this."""
+        return draw_layout(rng, self.size, self.n_mines)
+
+    def obstacles(self) -> Sequence[Obstacle]:
+        """The obstacles of the new field (``physics_minefield.obstacles.Obstacle``), asked for at every reset
+        once ``layout`` is drawn: none in the stock worlds; a variant with walls or moving objects returns
+        them."""
+        return ()
 
     def reward(self) -> float:
         """The reward of the step just taken (``outcome`` is set when the step ended the episode): 1 at the
@@ -318,4 +335,5 @@ class MinefieldBase(gym.Env):
             occupancy=tuple(map(tuple, self._ray_filter.occupancy.tolist()))
             if isinstance(self._ray_filter, OccupancyMap)
             else (),
+            obstacles=tuple(self.world.obstacle_shapes()),
         )

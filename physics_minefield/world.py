@@ -14,9 +14,9 @@ import pymunk
 
 MINE_RADIUS = 0.35  # cells; mine + vehicle radius < sqrt(2)/2 keeps diagonal gaps free
 VEHICLE_RADIUS = 0.15  # cells
-VEHICLE, MINE, WALL = 1, 2, 3  # collision types and category bits
-_CATEGORY = {VEHICLE: 0b001, MINE: 0b010, WALL: 0b100}
-MINES_ONLY = pymunk.ShapeFilter(mask=_CATEGORY[MINE])
+VEHICLE, MINE, WALL, OBSTACLE = 1, 2, 3, 4  # collision types and category bits
+_CATEGORY = {VEHICLE: 0b0001, MINE: 0b0010, WALL: 0b0100, OBSTACLE: 0b1000}
+MINES_ONLY = pymunk.ShapeFilter(mask=_CATEGORY[MINE] | _CATEGORY[OBSTACLE])  # what the sonar and a move meet
 SETTLE_STEP = 1e-6  # seconds: a physics step with the vehicle at rest
 PENETRATION = 0.01  # cells past first contact that a blocked move goes, so the contact registers
 
@@ -46,20 +46,22 @@ class MinefieldWorld:
         self._tag(self.vehicle, VEHICLE)
         self.space.add(self.body, self.vehicle)
         self._mines: list[pymunk.Circle] = []
+        self._obstacles: list[tuple[pymunk.Shape, float]] = []  # each obstacle's shape and radius
         self.contacts: list[int] = []
         self._position = (0.0, 0.0)  # the vehicle's centre, kept here so reading it costs no pymunk call
         self.space.on_collision(VEHICLE, MINE, begin=self._on_contact)
         self.space.on_collision(VEHICLE, WALL, begin=self._on_contact)
+        self.space.on_collision(VEHICLE, OBSTACLE, begin=self._on_contact)
 
     @staticmethod
     def _tag(shape: pymunk.Shape, kind: int) -> None:
         shape.collision_type = kind
         shape.filter = pymunk.ShapeFilter(categories=_CATEGORY[kind])
-        shape.sensor = kind == MINE
+        shape.sensor = kind in (MINE, OBSTACLE)  # contacts are reported, never bounced off
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: dict) -> None:
         kinds = {shape.collision_type for shape in arbiter.shapes}
-        self.contacts.append(MINE if MINE in kinds else WALL)
+        self.contacts.append(MINE if MINE in kinds else WALL)  # an obstacle is a solid part of the field
         arbiter.process_collision = False
 
     def set_field(self, mines: Sequence[tuple[float, float]], vehicle: tuple[float, float]) -> None:
@@ -79,6 +81,37 @@ class MinefieldWorld:
             shape.unsafe_set_offset((float(x), float(y)))
         self.space.reindex_static()
         self.place(vehicle)
+
+    def set_obstacles(self, obstacles: Sequence) -> None:
+        """Replace the obstacles (``physics_minefield.obstacles.Obstacle``): static shapes, and kinematic bodies
+        for the moving ones, which the physics moves at their velocity in every step."""
+        for shape, _ in self._obstacles:
+            self.space.remove(*((shape,) if shape.body is self.space.static_body else (shape, shape.body)))
+        self._obstacles = []
+        for obstacle in obstacles:
+            body = self.space.static_body
+            if obstacle.moving:
+                body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+                body.velocity = obstacle.velocity
+            if len(obstacle.vertices) == 2:
+                shape = pymunk.Segment(body, *obstacle.vertices, obstacle.radius)
+            else:
+                shape = pymunk.Poly(body, obstacle.vertices, radius=obstacle.radius)
+            self._tag(shape, OBSTACLE)
+            self.space.add(*((shape,) if body is self.space.static_body else (body, shape)))
+            self._obstacles.append((shape, obstacle.radius))
+        self.space.reindex_static()
+
+    def obstacle_shapes(self) -> list[tuple[tuple[tuple[float, float], ...], float]]:
+        """Every obstacle as it stands now: its vertices in the field (cells) and its radius."""
+        out = []
+        for shape, radius in self._obstacles:
+            if isinstance(shape, pymunk.Segment):
+                points = (shape.body.local_to_world(shape.a), shape.body.local_to_world(shape.b))
+            else:
+                points = tuple(shape.body.local_to_world(v) for v in shape.get_vertices())
+            out.append((tuple((float(p.x), float(p.y)) for p in points), radius))
+        return out
 
     def place(self, position: tuple[float, float]) -> None:
         """Put the vehicle at ``position`` at rest, with no contacts pending."""

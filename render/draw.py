@@ -27,8 +27,9 @@ OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (
 #: what a frame shows, in words (for a page that shows the frames)
 LEGEND = (
     "The learning curve: the mean success rate per block of trials over the runs, with its 95% band.",
-    "A video frame: the field's cells on a light grid, mines as dark discs, the target as a green square, the vehicle "
-    "as a blue disc with its heading as a line and its path as a light blue trail.",
+    "A video frame: the field's cells on a light grid, mines as dark discs, obstacles (where a variant has them) as "
+    "dark grey shapes, the target as a green square, the vehicle as a blue disc with its heading as a line and its "
+    "path as a light blue trail.",
     "Sonar rays run from the vehicle to what they hit, coloured from green (far) to red (touching); under sensor "
     "noise the true ray is thin and grey and the reading is drawn in colour with a dot where it puts the obstacle.",
     "Behind the map filter, each cell's ground is shaded by the map's probability that it holds a mine: "
@@ -106,6 +107,13 @@ def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
     frame = _static_layer(scene.size, tuple(scene.mines), scene.mine_radius, scene.target, size).copy()
     if scene.occupancy:
         _shade_map(frame, scene.occupancy, g)
+    for shape, radius in scene.obstacles:  # drawn every frame: they may move
+        points = np.array([g.point(p) for p in shape], dtype=np.int32).reshape(-1, 1, 2)
+        if len(shape) > 2:
+            cv2.fillPoly(frame, [points], WALL, cv2.LINE_AA, _SHIFT)
+        width = max(1, int(round(2 * radius * g.scale))) if radius > 0 else 0
+        if width:
+            cv2.polylines(frame, [points], len(shape) > 2, WALL, width, cv2.LINE_AA, _SHIFT)
     if len(scene.trail) > 1:
         points = np.array([g.point(p) for p in scene.trail], dtype=np.int32).reshape(-1, 1, 2)
         cv2.polylines(frame, [points], False, TRAIL, max(1, size // 256), cv2.LINE_AA, _SHIFT)

@@ -50,12 +50,14 @@ class Scene:
     hud: str = ""
     outcome: str | None = None
     occupancy: tuple[tuple[float, ...], ...] = ()  # P(mine) of every cell (row y, column x), a map filter's; ()
+    obstacles: tuple[tuple[tuple[Point, ...], float], ...] = ()  # solid shapes: (vertices, radius); 2 vertices: a
+    #   segment as thick as twice its radius, more: a convex polygon
 
 
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     """The scene a fraction ``t`` (0 to 1) of the way from ``a`` to ``b``.
 
-    The vehicle and its heading move. The rays stay attached to the moving vehicle, each at its
+    The vehicle, its heading and moving obstacles move. The rays stay attached to the moving vehicle, each at its
     angle to the heading, and are cast again from the pose in between: a ray ends at the first
     wall or mine it meets there, so it never crosses one, and a ray that met nothing within the
     sensor's range at a decision keeps that range (a ray that met nothing at either decision
@@ -67,21 +69,35 @@ def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     vehicle = (a.vehicle[0] + (b.vehicle[0] - a.vehicle[0]) * t, a.vehicle[1] + (b.vehicle[1] - a.vehicle[1]) * t)
     turn = (b.heading - a.heading + math.pi) % (2 * math.pi) - math.pi
     heading = a.heading + turn * t
+    obstacles = a.obstacles
+    if len(b.obstacles) == len(a.obstacles):  # moving obstacles slide between their two poses
+        obstacles = tuple(
+            (tuple(_between(p, q, t) for p, q in zip(shape, later)), radius)
+            if len(shape) == len(later)
+            else (shape, radius)
+            for (shape, radius), (later, _) in zip(a.obstacles, b.obstacles)
+        )
+    now = replace(a, obstacles=obstacles)  # the field in between, where the rays are cast
     rays = []
     for index, ray in enumerate(a.rays):
         after = b.rays[index] if index < len(b.rays) else None
         angle = heading + (_angle(ray.start, ray.end) - a.heading)
-        end = _polar(vehicle, angle, _length(a, ray, None if after is None else (b, after), vehicle, angle, t))
+        end = _polar(vehicle, angle, _length(now, a, ray, None if after is None else (b, after), vehicle, angle, t))
         sensed = None
         if ray.sensed is not None:
             later = None if after is None or after.sensed is None else (after.start, after.sensed)
             sensed = _polar(vehicle, angle, _blend(ray.start, ray.sensed, later, t))
         rays.append(Ray(vehicle, end, ray.reading, sensed))
-    return replace(a, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)
+    return replace(now, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)
+
+
+def _between(p: Point, q: Point, t: float) -> Point:
+    return (p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t)
 
 
 def cast(scene: Scene, origin: Point, angle: float) -> float:
-    """How far a ray from ``origin`` at ``angle`` runs before it meets a wall of the field or a mine."""
+    """How far a ray from ``origin`` at ``angle`` runs before it meets a wall of the field, a mine or an
+    obstacle's outline."""
     dx, dy = math.cos(angle), math.sin(angle)
     low, high = -0.5, scene.size - 0.5
     reach = math.inf
@@ -99,12 +115,27 @@ def cast(scene: Scene, origin: Point, angle: float) -> float:
         disc = along * along - gap
         if along < 0.0 and disc >= 0.0:
             reach = min(reach, -along - math.sqrt(disc))
+    for shape, _ in scene.obstacles:
+        edges = zip(shape, shape[1:] + shape[:1]) if len(shape) > 2 else [tuple(shape)]
+        for (ax, ay), (bx, by) in edges:
+            ex, ey = bx - ax, by - ay
+            denominator = dx * ey - dy * ex
+            if denominator == 0.0:
+                continue
+            fx, fy = ax - origin[0], ay - origin[1]
+            along = (fx * ey - fy * ex) / denominator  # distance along the ray
+            where = (fx * dy - fy * dx) / denominator  # fraction along the edge
+            if along >= 0.0 and 0.0 <= where <= 1.0:
+                reach = min(reach, along)
     return reach
 
 
-def _length(a: Scene, ray: Ray, later: tuple[Scene, Ray] | None, origin: Point, angle: float, t: float) -> float:
-    """The length of a ray cast from the pose in between, capped by the range its decisions showed."""
-    reach = cast(a, origin, angle)
+def _length(
+    now: Scene, a: Scene, ray: Ray, later: tuple[Scene, Ray] | None, origin: Point, angle: float, t: float
+) -> float:
+    """The length of a ray cast from the pose in between (in the field ``now``), capped by the range its
+    decisions showed."""
+    reach = cast(now, origin, angle)
     seen = [(a, ray)] + ([later] if later is not None else [])
     unhit = [
         _distance(r.start, r.end)

@@ -19,6 +19,7 @@ VARIANTS = Path(__file__).resolve().parents[2] / "examples" / "variants"
 AUV = f"{VARIANTS / 'auv_current.py'}:TidalAUV"
 BIAS = f"{VARIANTS / 'drifting_bias.py'}:BiasedSonarMinefield"
 CORRIDOR = f"{VARIANTS / 'corridor.py'}:Corridor-v0"
+WALLED = f"{VARIANTS / 'walled_sonar.py'}:WalledField"
 SHORT = ["--trials", "30", "--runs", "2", "--evaluation-episodes", "5", "--quiet"]
 
 
@@ -40,7 +41,7 @@ def private_names(path: Path) -> set[str]:
     return private - defined
 
 
-@pytest.mark.parametrize("name", ["auv_current.py", "drifting_bias.py", "corridor.py"])
+@pytest.mark.parametrize("name", ["auv_current.py", "drifting_bias.py", "corridor.py", "walled_sonar.py"])
 def test_each_variant_is_short_and_uses_no_private_name_of_the_package(name):
     path = VARIANTS / name
     assert len(path.read_text().splitlines()) <= 60
@@ -65,7 +66,12 @@ def sha256(path: Path) -> str:
 
 
 @pytest.mark.parametrize(
-    "kind,file,cls", [(AUV, "auv_current.py", "TidalAUV"), (BIAS, "drifting_bias.py", "BiasedSonarMinefield")]
+    "kind,file,cls",
+    [
+        (AUV, "auv_current.py", "TidalAUV"),
+        (BIAS, "drifting_bias.py", "BiasedSonarMinefield"),
+        (WALLED, "walled_sonar.py", "WalledField"),
+    ],
 )
 def test_a_minefield_variant_runs_through_train_video_explain_and_report(tmp_path, kind, file, cls):
     out = tmp_path / "train"
@@ -95,7 +101,7 @@ def test_a_minefield_variant_runs_through_train_video_explain_and_report(tmp_pat
     )
     assert (tmp_path / "v.mp4").stat().st_size > 0
     assert run_main(["explain", str(agent), "--out", str(tmp_path / "rules")]) == 0
-    assert "sonar[ahead]" in (tmp_path / "rules" / "rules.md").read_text()
+    assert "sonar[" in (tmp_path / "rules" / "rules.md").read_text()  # the rays by name (or angle, for nine)
     assert run_main(["report", str(out)]) == 0 and (out / "index.html").exists()
 
 

@@ -178,5 +178,7 @@ def round_trip_lines(runs: dict, progress: bool) -> list[str]:
         f"- greedy success, trained agent: {sum(b for b, *_ in kept) / len(kept) * 100:.1f}%; rebuilt from its "
         f"rules: {sum(a for _, a, _ in kept) / len(kept) * 100:.1f}%",
         f"- kept: {min(ratio) * 100:.1f}% of the trained agent's success at worst, {sum(ratio) / len(ratio) * 100:.1f}%"
-        " on average",
+        " on average"
+        if ratio
+        else "- kept: not measured (no trained agent succeeded greedily, so there is nothing to keep)",
     ]
