@@ -69,13 +69,17 @@ def hold_network(agent: TDFalcon, nodes: int, states: list[np.ndarray], rng: np.
     art.set_weights([w1, w2, w3])
 
 
-def cycle_cost(kind: str, nodes: int, data: list[tuple], repeats: int, backend: str = "auto") -> tuple[float, int]:
-    """Median microseconds of one act + learn on ``data``, with the network held near ``nodes``."""
+def cycle_cost(
+    kind: str, nodes: int, data: list[tuple], repeats: int, backend: str = "auto", **params: object
+) -> tuple[float, int]:
+    """Median microseconds of one act + learn on ``data``, with the network held near ``nodes`` (``params``: more
+    TD-FALCON parameters)."""
     rng = np.random.default_rng(1)
     if kind == "bp":
         agent = BPQLearner(13, 5, seed=0, backend=backend)
     else:
-        agent = TDFalcon(13, n_actions=5, selection="direct" if kind == "da" else "enumerate", seed=0, backend=backend)
+        selection = "direct" if kind == "da" else "enumerate"
+        agent = TDFalcon(13, n_actions=5, selection=selection, seed=0, backend=backend, **params)
         hold_network(agent, nodes, [d[0] for d in data], rng)
     index = [0]
 
@@ -410,15 +414,25 @@ def main() -> None:
     print("  " + ", ".join(f"{k} {v:.1f}x" for k, v in ratios.items()))
 
     print("\nagent act + learn, median us per cycle (network held at the given size, random Q values)")
-    print(f"{'nodes':>6} {'DA':>9} {'AE':>9} {'BP':>9} {'DA numpy':>9}")
+    print(f"{'nodes':>6} {'DA':>9} {'DA loops':>9} {'AE':>9} {'BP':>9} {'DA numpy':>9}  (DA loops: loop_break=3)")
     result["cycles"] = []
     for nodes in (40, 200, 1000):
         da_us, _ = cycle_cost("da", nodes, data, repeats)
+        loops_us, _ = cycle_cost("da", nodes, data, repeats, loop_break=3)
         ae_us, _ = cycle_cost("ae", nodes, data, repeats)
         bp_us, _ = cycle_cost("bp", nodes, data, repeats)
         da_np, _ = cycle_cost("da", nodes, data, max(100, repeats // 5), backend="numpy")
-        result["cycles"].append({"nodes": nodes, "da_us": da_us, "ae_us": ae_us, "bp_us": bp_us, "da_numpy_us": da_np})
-        print(f"{nodes:>6} {da_us:9.1f} {ae_us:9.1f} {bp_us:9.1f} {da_np:9.1f}")
+        result["cycles"].append(
+            {
+                "nodes": nodes,
+                "da_us": da_us,
+                "da_loop_break_us": loops_us,
+                "ae_us": ae_us,
+                "bp_us": bp_us,
+                "da_numpy_us": da_np,
+            }
+        )
+        print(f"{nodes:>6} {da_us:9.1f} {loops_us:9.1f} {ae_us:9.1f} {bp_us:9.1f} {da_np:9.1f}")
 
     peer = {}
     for nodes in (40, 200):

@@ -93,11 +93,13 @@ class MinefieldWorld:
             if obstacle.moving:
                 body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
                 body.velocity = obstacle.velocity
-            if len(obstacle.vertices) == 2:
+            if len(obstacle.vertices) == 1:
+                shape = pymunk.Circle(body, obstacle.radius, offset=obstacle.vertices[0])
+            elif len(obstacle.vertices) == 2:
                 shape = pymunk.Segment(body, *obstacle.vertices, obstacle.radius)
             else:
                 shape = pymunk.Poly(body, obstacle.vertices, radius=obstacle.radius)
-            self._tag(shape, OBSTACLE)
+            self._tag(shape, MINE if obstacle.kind == "mine" else OBSTACLE)
             self.space.add(*((shape,) if body is self.space.static_body else (body, shape)))
             self._obstacles.append((shape, obstacle.radius))
         self.space.reindex_static()
@@ -106,7 +108,9 @@ class MinefieldWorld:
         """Every obstacle as it stands now: its vertices in the field (cells) and its radius."""
         out = []
         for shape, radius in self._obstacles:
-            if isinstance(shape, pymunk.Segment):
+            if isinstance(shape, pymunk.Circle):
+                points = (shape.body.local_to_world(shape.offset),)
+            elif isinstance(shape, pymunk.Segment):
                 points = (shape.body.local_to_world(shape.a), shape.body.local_to_world(shape.b))
             else:
                 points = tuple(shape.body.local_to_world(v) for v in shape.get_vertices())

@@ -108,6 +108,9 @@ def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
     if scene.occupancy:
         _shade_map(frame, scene.occupancy, g)
     for shape, radius in scene.obstacles:  # drawn every frame: they may move
+        if len(shape) == 1:
+            cv2.circle(frame, g.point(shape[0]), g.length(radius), MINE, -1, cv2.LINE_AA, _SHIFT)
+            continue
         points = np.array([g.point(p) for p in shape], dtype=np.int32).reshape(-1, 1, 2)
         if len(shape) > 2:
             cv2.fillPoly(frame, [points], WALL, cv2.LINE_AA, _SHIFT)

@@ -50,8 +50,8 @@ class Scene:
     hud: str = ""
     outcome: str | None = None
     occupancy: tuple[tuple[float, ...], ...] = ()  # P(mine) of every cell (row y, column x), a map filter's; ()
-    obstacles: tuple[tuple[tuple[Point, ...], float], ...] = ()  # solid shapes: (vertices, radius); 2 vertices: a
-    #   segment as thick as twice its radius, more: a convex polygon
+    obstacles: tuple[tuple[tuple[Point, ...], float], ...] = ()  # solid shapes: (vertices, radius); 1 vertex: a
+    #   circle (a drifting mine, a rock), 2: a segment as thick as twice its radius, more: a convex polygon
 
 
 def interpolate(a: Scene, b: Scene, t: float) -> Scene:
@@ -91,6 +91,17 @@ def interpolate(a: Scene, b: Scene, t: float) -> Scene:
     return replace(now, vehicle=vehicle, heading=heading, rays=tuple(rays), trail=a.trail + (vehicle,), hud=b.hud)
 
 
+def _circle_hit(origin: Point, dx: float, dy: float, centre: Point, radius: float) -> float:
+    """How far a ray from ``origin`` along (dx, dy) runs before it meets a circle (0 from inside; inf: never)."""
+    fx, fy = origin[0] - centre[0], origin[1] - centre[1]
+    along = fx * dx + fy * dy
+    gap = fx * fx + fy * fy - radius * radius
+    if gap <= 0.0:
+        return 0.0
+    disc = along * along - gap
+    return -along - math.sqrt(disc) if along < 0.0 and disc >= 0.0 else math.inf
+
+
 def _between(p: Point, q: Point, t: float) -> Point:
     return (p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t)
 
@@ -105,17 +116,12 @@ def cast(scene: Scene, origin: Point, angle: float) -> float:
         if step:
             reach = min(reach, ((high if step > 0 else low) - position) / step)
     reach = max(reach, 0.0)
-    radius2 = scene.mine_radius**2
-    for mx, my in scene.mines:
-        fx, fy = origin[0] - mx, origin[1] - my
-        along = fx * dx + fy * dy
-        gap = fx * fx + fy * fy - radius2
-        if gap <= 0.0:
-            return 0.0  # inside a mine
-        disc = along * along - gap
-        if along < 0.0 and disc >= 0.0:
-            reach = min(reach, -along - math.sqrt(disc))
-    for shape, _ in scene.obstacles:
+    for mine in scene.mines:
+        reach = min(reach, _circle_hit(origin, dx, dy, mine, scene.mine_radius))
+    for shape, radius in scene.obstacles:
+        if len(shape) == 1:
+            reach = min(reach, _circle_hit(origin, dx, dy, shape[0], radius))
+            continue
         edges = zip(shape, shape[1:] + shape[:1]) if len(shape) > 2 else [tuple(shape)]
         for (ax, ay), (bx, by) in edges:
             ex, ey = bx - ax, by - ay

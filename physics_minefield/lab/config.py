@@ -355,6 +355,8 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     chosen = world_preset(env) if named is None and agent == "da" else None
     preset = named or chosen or default_preset(selection, continuous)
     world = world_values(env) if named is None and chosen is None and agent == "da" else {}
+    if chosen == "noisy" and env.argument("sonar_filter") == "map":  # behind the map, states repeat: break loops
+        world = {"loop_break": LOOP_RUN}
     if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
         world = {**world, **preset_values("knowledge")}
         world.pop("loop_break", None)  # measured with the knowledge preset: no gain (docs/method.md)

@@ -100,11 +100,30 @@ def test_a_placement_rule_of_a_variant_decides_the_field():
 @pytest.mark.parametrize(
     "arguments,message",
     [
-        ({"vertices": ((0, 0),)}, "two or more"),
-        ({"vertices": ((0, 0), (1, 1))}, "radius=0 is not allowed for a segment"),
+        ({"vertices": ()}, "one or more"),
+        ({"vertices": ((0, 0),)}, "radius=0.0 is not allowed for a circle"),
+        ({"vertices": ((0, 0), (1, 1))}, "radius=0.0 is not allowed for a segment"),
+        ({"vertices": ((0, 0),), "radius": 0.3, "kind": "rock"}, "kind='rock'"),
         ({"vertices": ((0, 0), (1, 0), (0, 1)), "velocity": (math.inf, 0)}, "velocity="),
     ],
 )
 def test_a_malformed_obstacle_is_refused(arguments, message):
     with pytest.raises(MinefieldError, match=message):
         Obstacle(**arguments)
+
+
+def test_a_drifting_mine_is_a_moving_circle_whose_touch_is_a_mine():
+    class Drifting(MinefieldContinuousEnv):
+        def obstacles(self):  # a mine two cells behind the vehicle, drifting after it at 1.5 cells/s
+            return (Obstacle(((0.0, 3.0),), radius=0.35, velocity=(1.5, 0.0), kind="mine"),)
+
+    env = Drifting(controller="moves", size=8, n_mines=0, render_mode="rgb_array", frame_size=128)
+    env.reset(seed=0, options={"layout": {**LAYOUT, "vehicle": (2, 3), "target": (7, 7)}})
+    assert env.scene().obstacles[0] == (((0.0, 3.0),), 0.35)
+    terminated, steps = False, 0
+    while not terminated and steps < 6:
+        _, _, terminated, _, info = env.step(2)
+        steps += 1
+    assert terminated and info["outcome"] == "mine" and steps == 4  # caught during the 4th second
+    frame = env.render()
+    assert frame.shape == (128, 128, 3)

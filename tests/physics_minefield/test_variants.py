@@ -20,6 +20,7 @@ AUV = f"{VARIANTS / 'auv_current.py'}:TidalAUV"
 BIAS = f"{VARIANTS / 'drifting_bias.py'}:BiasedSonarMinefield"
 CORRIDOR = f"{VARIANTS / 'corridor.py'}:Corridor-v0"
 WALLED = f"{VARIANTS / 'walled_sonar.py'}:WalledField"
+DRIFTING = f"{VARIANTS / 'drifting_mines.py'}:DriftingMines"
 SHORT = ["--trials", "30", "--runs", "2", "--evaluation-episodes", "5", "--quiet"]
 
 
@@ -41,7 +42,9 @@ def private_names(path: Path) -> set[str]:
     return private - defined
 
 
-@pytest.mark.parametrize("name", ["auv_current.py", "drifting_bias.py", "corridor.py", "walled_sonar.py"])
+@pytest.mark.parametrize(
+    "name", ["auv_current.py", "drifting_bias.py", "corridor.py", "walled_sonar.py", "drifting_mines.py"]
+)
 def test_each_variant_is_short_and_uses_no_private_name_of_the_package(name):
     path = VARIANTS / name
     assert len(path.read_text().splitlines()) <= 60
@@ -71,6 +74,7 @@ def sha256(path: Path) -> str:
         (AUV, "auv_current.py", "TidalAUV"),
         (BIAS, "drifting_bias.py", "BiasedSonarMinefield"),
         (WALLED, "walled_sonar.py", "WalledField"),
+        (DRIFTING, "drifting_mines.py", "DriftingMines"),
     ],
 )
 def test_a_minefield_variant_runs_through_train_video_explain_and_report(tmp_path, kind, file, cls):
@@ -295,3 +299,16 @@ def test_a_variant_s_own_random_stream_is_kept_by_a_checkpoint():
     rest, _, _ = play_stage(config, 0, resume=RunCheckpoint.of(agent, env, 25))
     assert [r["outcome"] for r in first + rest] == [r["outcome"] for r in whole]
     assert [r["steps"] for r in first + rest] == [r["steps"] for r in whole]
+
+
+def test_a_named_harder_task_runs_by_its_id_with_the_world_s_values(tmp_path):
+    from physics_minefield.lab.config import resolved_params
+
+    assert resolved_params("da", {}, EnvConfig(kind="MinefieldNoisy-v0"))["preset"] == "noisy"  # its noise, read
+    moves = resolved_params("da", {}, EnvConfig(kind="MinefieldVortex-v0"))
+    assert moves["containment"] == 0.99 and moves["lookup_containment"]  # the continuous world's five moves
+    out = tmp_path / "vortex"
+    args = ["train", "--env", "MinefieldVortex-v0", "--trials", "10", "--evaluation-episodes", "2", "--quiet"]
+    assert run_main([*args, "--out", str(out)]) == 0
+    assert json.loads((out / "config.json").read_text())["config"]["env"]["kind"] == "MinefieldVortex-v0"
+    assert run_main([*args, "--size", "8", "--out", str(tmp_path / "refused")]) == 2  # its arguments: --env-arg
