@@ -14,9 +14,10 @@ from physics_minefield.lab.factories import make_agent, make_env
 from physics_minefield.sensors import SONAR_OFFSETS
 
 
-def test_the_grid_world_runs_the_library_default():
+def test_the_grid_world_runs_the_library_default_with_loops_broken_at_decision_time():
     lab = resolved_params("da", {}, EnvConfig())
-    assert lab == {"preset": "robust", **TDFalcon(13, n_actions=5).params.to_dict()}
+    assert lab == {"preset": "robust", **TDFalcon(13, n_actions=5, loop_break=3).params.to_dict()}
+    assert TDFalcon(13, n_actions=5).params.loop_break is None  # the library's own default keeps no memory
 
 
 def test_steering_adds_a_lattice_of_the_ray_directions_and_the_two_sided_bound():
