@@ -126,7 +126,8 @@ def parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=LOW:HIGH[:log]|NAME=A,B,C",
-        help="a tuned parameter: an agent parameter, one channel like beta[0], or env.FIELD (repeatable)",
+        help="a tuned parameter: an agent parameter, one channel like beta[0], env.FIELD, or env.kwargs.NAME "
+        "(the environment's own argument) (repeatable)",
     )
     p.add_argument(
         "--space-file", metavar="FILE", help="a TOML [space] table of name = {low, high[, log]} or {choices}"

@@ -77,8 +77,8 @@ class EnvConfig:
     """
 
     kind: str = option(
-        "discrete (Minefield-v0), continuous (MinefieldContinuous-v0), a registered Gymnasium id, module:Id-v0 "
-        "or module:Class",
+        "discrete (Minefield-v0), continuous (MinefieldContinuous-v0), a registered Gymnasium id, module:Id-v0, "
+        "module:Class or path/file.py:Class",
         "discrete",
         "env",
     )
