@@ -139,7 +139,7 @@ class EnvConfig:
                     f"kwargs has {name!r}, an option of the stock worlds: give it as --{name.replace('_', '-')} "
                     f"(env.{name} in a TOML file)"
                 )
-            self.environment().close()  # the stock worlds check their own arguments and build no physics doing so
+            environments.spaces(self.kind, self._key())  # made once a process for these arguments: they check them
         else:
             for f in fields:
                 if getattr(self, f.name) != f.default:
@@ -170,7 +170,11 @@ class EnvConfig:
         """The environment's observation and action spaces (made once a process)."""
         from physics_minefield.lab import environments
 
-        return environments.spaces(self.kind, json.dumps(self.arguments(), sort_keys=True, default=str))
+        return environments.spaces(self.kind, self._key())
+
+    def _key(self) -> str:
+        """The arguments as one string: what the environment is made with, and the key of its checks."""
+        return json.dumps(self.arguments(), sort_keys=True, default=repr)
 
     def argument(self, name: str) -> Any:
         """The value the environment's argument ``name`` takes: this configuration's, else (another
@@ -326,6 +330,12 @@ class ExperimentConfig:
     def replace(self, **changes: Any) -> ExperimentConfig:
         """A copy with some fields changed (and checked again)."""
         return dataclasses.replace(self, **changes)
+
+
+#: the default of every plain field of ExperimentConfig, read without making one (the command line's help)
+EXPERIMENT_DEFAULTS = MappingProxyType(
+    {f.name: f.default for f in dataclasses.fields(ExperimentConfig) if f.default is not dataclasses.MISSING}
+)
 
 
 def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules: bool = False) -> dict:

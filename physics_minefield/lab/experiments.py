@@ -35,7 +35,7 @@ def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: E
             done = finished_runs(folder, config)
             if done and execution.progress:
                 print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
-            tasks += [(label, (config.to_dict(), r)) for r in range(config.runs) if r not in done]
+            tasks += [(label, (config, r)) for r in range(config.runs) if r not in done]
 
         hide = not execution.progress or not tasks
         with tqdm(total=len(tasks), desc="runs", unit="run", disable=hide, file=sys.stderr) as bar:

@@ -11,7 +11,7 @@ from typing import Any
 
 from falcon_core import BPParameters, FalconParameters
 from falcon_core.presets import PRESETS
-from physics_minefield.lab.config import AGENTS, BASELINES, EnvConfig, ExperimentConfig
+from physics_minefield.lab.config import AGENTS, BASELINES, EXPERIMENT_DEFAULTS, EnvConfig
 from render.scene import frame_size_problem
 
 
@@ -219,11 +219,11 @@ def experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: b
         )
     group.add_argument("--trials", type=positive, help=f"trials a run (default {defaults['trials']})")
     group.add_argument("--runs", type=positive, help=f"independent runs (default {defaults['runs']})")
-    base = ExperimentConfig()
+    base = EXPERIMENT_DEFAULTS
     group.add_argument(
-        "--seed", type=seed, help=f"base seed; run r draws its seeds from (seed, r) (default {base.seed})"
+        "--seed", type=seed, help=f"base seed; run r draws its seeds from (seed, r) (default {base['seed']})"
     )
-    group.add_argument("--block", type=positive, help=f"trials a summary block (default {base.block})")
+    group.add_argument("--block", type=positive, help=f"trials a summary block (default {base['block']})")
     group.add_argument(
         "--seed-groups",
         type=groups,
@@ -235,7 +235,7 @@ def experiment_options(parser: argparse.ArgumentParser, defaults: dict, agent: b
     group.add_argument(
         "--evaluation-episodes",
         type=int,
-        help=f"greedy episodes on fresh fields after training, 0 for none (default {base.evaluation_episodes})",
+        help=f"greedy episodes on fresh fields after training, 0 for none (default {base['evaluation_episodes']})",
     )
     group.add_argument("--config", metavar="FILE", help="TOML file with the keys of config.json")
 

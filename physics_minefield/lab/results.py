@@ -63,10 +63,10 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     rules_from = agents_digest(config.rules_from) if config.rules_from else None
     variant = variant_source(config.env.kind)
     if existing.exists():
-        stored, made_by = _read_config(existing)
+        stored, made_by, read = _read_config(existing)
         # fill fields and parameters added since with today's defaults (a new one at its default changes
         # nothing), but keep the stored resolved parameters: a preset whose values changed is another run
-        previous = ExperimentConfig.from_dict(stored).to_dict()
+        previous = read.to_dict()
         if "resolved_params" in stored:
             previous["resolved_params"] = {**previous["resolved_params"], **stored["resolved_params"]}
         problem = None
@@ -97,12 +97,13 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     return folder
 
 
-def _read_config(path: Path) -> tuple[dict, dict]:
-    """The stored configuration and source provenance of a results folder; refuses a file it cannot read."""
+def _read_config(path: Path) -> tuple[dict, dict, ExperimentConfig]:
+    """The stored configuration, the source provenance of a results folder and the configuration as it reads
+    today; refuses a file it cannot read."""
     try:
         data = json.loads(path.read_text())
         stored = data["config"]
-        ExperimentConfig.from_dict(stored)
+        read = ExperimentConfig.from_dict(stored)
         made_by = data.get("source") or {}
         if not isinstance(made_by, dict):
             raise TypeError("source is not a table")
@@ -111,7 +112,7 @@ def _read_config(path: Path) -> tuple[dict, dict]:
             f"{path} cannot be read ({type(error).__name__}: {error}); nothing was changed: move that folder "
             "away or repair the file (--force never deletes results it cannot read)"
         ) from None
-    return stored, made_by
+    return stored, made_by, read
 
 
 def _variant(variant: dict | None) -> str:

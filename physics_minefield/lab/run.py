@@ -1,5 +1,5 @@
-"""What one run is: an agent trained on its run's fields, evaluated greedily, and saved, from a configuration
-given as a plain dict (so that every executor can carry it to another process)."""
+"""What one run is: an agent trained on its run's fields, evaluated greedily, and saved, from its
+configuration, which every executor carries to another process as it is."""
 
 from __future__ import annotations
 
@@ -27,9 +27,9 @@ class RunResult:
     evaluation: dict | None = None  # the greedy evaluation after training (None when switched off)
 
 
-def execute_run(config_dict: dict, run: int) -> RunResult:
-    """Run ``run`` of a configuration given as a dict (the picklable entry point of every executor)."""
-    config = ExperimentConfig.from_dict(config_dict)
+def execute_run(config: ExperimentConfig, run: int) -> RunResult:
+    """Run ``run`` of a configuration (the entry point of every executor: the configuration, resolved and checked
+    once where the command started, reaches the worker as it is, pickled, and is not built again)."""
     start = time.perf_counter()
     if config.agent in TRAINERS:
         records, agent = TRAINERS[config.agent](config, run, run_seeds(config.seed, run, config.seed_group)[0])

@@ -189,13 +189,14 @@ def with_values(base: ExperimentConfig, values: Mapping[str, object]) -> Experim
     return base.replace(params=params, env=EnvConfig(**env))
 
 
-def advance_run(config_dict: dict, run: int, checkpoint: RunCheckpoint | None, stop: int, evaluate: bool) -> tuple:
+def advance_run(
+    config: ExperimentConfig, run: int, checkpoint: RunCheckpoint | None, stop: int, evaluate: bool
+) -> tuple:
     """Play run ``run`` of a configuration from ``checkpoint`` to trial ``stop`` (a picklable executor task).
 
     Returns the stage's records, the checkpoint where it stopped, and at the last stage with
     ``evaluate`` the greedy evaluation of the trained agent.
     """
-    config = ExperimentConfig.from_dict(config_dict)
     records, agent, env = play_stage(config, run, resume=checkpoint, stop=stop)
     evaluation = None
     if evaluate and stop >= config.trials:
@@ -346,9 +347,7 @@ def _sample(
     checkpoints: list[RunCheckpoint | None] = [None] * config.runs
     evaluations: list[dict | None] = [None] * config.runs
     for stop in stops:
-        calls = [
-            (run, (config.to_dict(), run, checkpoints[run], stop, objective.needs_greedy)) for run in range(config.runs)
-        ]
+        calls = [(run, (config, run, checkpoints[run], stop, objective.needs_greedy)) for run in range(config.runs)]
         for run, (records, checkpoint, evaluation) in executor.map(advance_run, calls):
             per_run[run] += records
             checkpoints[run], evaluations[run] = checkpoint, evaluation
