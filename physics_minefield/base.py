@@ -250,6 +250,8 @@ class MinefieldBase(gym.Env):
         filtered = self._ray_filter(self.world.position, directions, noisy, limit)
         if self.map_posterior:
             self._adjacent = self._ray_filter.adjacent.tolist()
+        if any(model.kind.after_filter for model in self.noise):  # models that disturb what the filter reports
+            filtered = noisy_distances(self.noise, filtered, self.noise_random, self.noise_state, after_filter=True)
         return filtered
 
     def _sensed(self, directions: list, noisy: list[float], limit: float) -> list:

@@ -47,7 +47,7 @@ class OccupancyMap:
     """The map of one environment, cleared every episode; ``__call__`` filters one sensing's rays."""
 
     def __init__(self, size: int, n_mines: int, mine_radius: float, noise: Sequence[NoiseModel]) -> None:
-        sonar = [m for m in noise if m.kind.acts_on == "sonar"]
+        sonar = [m for m in noise if m.kind.acts_on == "sonar" and not m.kind.after_filter]  # what it reads
         if len(sonar) != 1:
             raise MinefieldError(
                 f"sonar_filter='map' is not allowed with noise={','.join(f'{m.name}={m.level:g}' for m in noise)!r}: "

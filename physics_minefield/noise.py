@@ -15,7 +15,9 @@ A spec is a comma-separated list ``name=value`` applied in order, for example
 
 ``sonar_drift`` and ``sonar_ar1`` are temporally correlated: a model with state (``Kind.stateful``) gets
 a dict of its own, emptied at every reset, as a fourth argument of its ``apply``. They declare no
-likelihood (a reading's error depends on the episode's past), so the map filter refuses them.
+likelihood (a reading's error depends on the episode's past), so the map filter refuses them. Every
+model acts on the readings, before the sonar filter; one registered with ``after_filter=True`` acts on
+what the filter reports instead (a fault between the filter and the agent).
 
 A bearing sector is an octant; a sixteenth of the turn for the continuous world's fine
 bearing, and 45 degrees for its continuous (sin, cos) bearing.
@@ -57,6 +59,7 @@ class Kind:
     apply: Apply | None = None  # sonar models: the noisy distances
     likelihood: Likelihood | None = None  # sonar models: p(reading | distance); None: the map filter refuses it
     stateful: bool = False  # apply takes a 4th argument: the model's state, a dict emptied at every reset
+    after_filter: bool = False  # acts on what the sonar filter reports (a fault of the output), not on the readings
 
 
 def _gauss(d: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
@@ -186,13 +189,18 @@ def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
 
 
 def noisy_distances(
-    models: tuple[NoiseModel, ...], distances: list[float], rng: np.random.Generator, states: dict | None = None
+    models: tuple[NoiseModel, ...],
+    distances: list[float],
+    rng: np.random.Generator,
+    states: dict | None = None,
+    after_filter: bool = False,
 ) -> list[float]:
-    """Apply the sonar models to ray distances (in moves), in the order the spec gives them; ``states`` holds
-    each stateful model's state by name (the environment empties it at every reset)."""
+    """Apply the sonar models that act before the filter (or, with ``after_filter``, those that act on its report)
+    to ray distances (in moves), in the order the spec gives them; ``states`` holds each stateful model's state by
+    name (the environment empties it at every reset)."""
     d = np.asarray(distances, dtype=np.float64)
     for model in models:
-        if model.level != 0.0 and model.kind.acts_on == "sonar":
+        if model.level != 0.0 and model.kind.acts_on == "sonar" and model.kind.after_filter == after_filter:
             if model.kind.stateful:
                 d = model.kind.apply(d, model.level, rng, {} if states is None else states.setdefault(model.name, {}))
             else:

@@ -44,6 +44,7 @@ BLOCK_COLUMNS = (
     "nodes",
     "us_cycle",
     "us_agent",
+    "return",
 )
 
 
@@ -266,8 +267,10 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
         "greedy_per_run": evaluations,
         "greedy": {k: interval([e[k] for e in evaluations]) for k in ("success", "mine", "timeout", "us_decision")},
         "late": {
-            k: interval([s[k] for s in late]) for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent")
+            k: interval([s[k] for s in late])
+            for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent", "return")
         },
+        "success_signal": any(t["outcome"] != "end" for trials in per_run for t in trials),  # else: the return
         "runs_at_90": sum(s["success"] >= 0.9 for s in late),
         "overall_success": interval([summarize(trials)["success"] for trials in per_run]),
     }

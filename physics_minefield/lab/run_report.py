@@ -38,15 +38,17 @@ def write_run_report(folder: str | os.PathLike) -> Path:
         ) from None
     unit = size_unit(config.agent)
     label = config.agent.upper() if config.agent in ("da", "ae", "bp") else config.agent
+    measure = "success" if summary.get("success_signal", True) else "return"  # an environment that tells no success
     plot_curves(
         {label: summary["blocks"]},
-        "success",
+        measure,
         root / "learning_curve.png",
-        "success rate (%)",
-        f"{label}: success per block of {config.block} trials (mean over {config.runs} runs, 95% band)",
-        percent=True,
+        "success rate (%)" if measure == "success" else "return per trial",
+        f"{label}: {measure} per block of {config.block} trials (mean over {config.runs} runs, 95% band)",
+        percent=measure == "success",
     )
-    lines = [f"# {label} on the minefield: {config.runs} run(s) of {config.trials} trials", "", settings(config)]
+    task = "the minefield" if config.env.kind in WORLDS else f"`{config.env.kind}`"
+    lines = [f"# {label} on {task}: {config.runs} run(s) of {config.trials} trials", "", settings(config)]
     lines += ["", "## Runs", "", *_run_table(summary, unit), "", "![learning curve](learning_curve.png)"]
     lines += _rules(root, config)
     lines += ["", *files_and_next_steps(root, root / "agent-run0.npz")]

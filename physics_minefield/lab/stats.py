@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_cycle", "us_agent")
+BLOCK_METRICS = ("success", "mine", "timeout", "normalized_steps", "nodes", "us_cycle", "us_agent", "return")
 LATE_TRIALS = 1000  # the last trials of a run that its "late" figures summarize
 
 

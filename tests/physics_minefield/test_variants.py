@@ -312,3 +312,46 @@ def test_a_named_harder_task_runs_by_its_id_with_the_world_s_values(tmp_path):
     assert run_main([*args, "--out", str(out)]) == 0
     assert json.loads((out / "config.json").read_text())["config"]["env"]["kind"] == "MinefieldVortex-v0"
     assert run_main([*args, "--size", "8", "--out", str(tmp_path / "refused")]) == 2  # its arguments: --env-arg
+
+
+class Tally(gym.Env):
+    """An environment with no success signal: five steps, a reward of 1 for action 1, nothing for action 0."""
+
+    observation_space = gym.spaces.Box(0.0, 5.0, (1,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.array([self.t], np.float32), float(action), False, self.t >= 5, {}
+
+
+def test_without_a_success_signal_the_return_is_the_measure(tmp_path):
+    out = tmp_path / "tally"
+    args = ["train", "--env", "test_variants:Tally", "--trials", "300", "--evaluation-episodes", "0", "--quiet"]
+    assert run_main([*args, "--preset", "paper", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success_signal"] is False and summary["late"]["success"]["mean"] == 0.0
+    assert summary["late"]["return"]["mean"] > summary["blocks"][0]["return"]["mean"]  # it learns to take action 1
+    assert (out / "learning_curve.png").stat().st_size > 0 and "`test_variants:Tally`" in (
+        out / "report.md"
+    ).read_text()
+
+
+def test_a_noise_model_declared_after_the_filter_disturbs_its_report_not_its_readings():
+    from physics_minefield import MinefieldEnv
+    from physics_minefield.noise import MODELS, Kind, register_noise
+
+    if "sonar_stuck" not in MODELS:  # a fault between the filter and the agent: the ray ahead reads adjacent
+        register_noise(
+            "sonar_stuck",
+            Kind(0.0, 1.0, "sonar", lambda d, p, rng: np.where(np.arange(d.size) == 2, 1.0, d), after_filter=True),
+        )
+    behind = MinefieldEnv(noise="sonar_gauss=0.5,sonar_stuck=1", sonar_filter="map")  # the map reads the Gaussian
+    plain = MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter="map")
+    stuck, clean = behind.reset(seed=2)[0], plain.reset(seed=2)[0]
+    assert stuck[2] == 1.0 and np.array_equal(np.delete(stuck, 2), np.delete(clean, 2))
