@@ -245,8 +245,8 @@ class ExperimentConfig:
         object.__setattr__(self, "params", dict(self.params))
         if self.agent not in ("da", "ppo", "recurrent-ppo", "scripted") and self.env.steering:
             raise ParameterError(
-                f"agent={self.agent!r} is not allowed with continuous steering: it chooses among a finite set of "
-                "moves; use controller='moves', or agent='da', 'ppo' or 'scripted'"
+                f"agent={self.agent!r} is not allowed with a continuous action (env={self.env.kind!r} takes a Box): it "
+                "chooses among a finite set of actions; use controller='moves', or agent='da', 'ppo' or 'scripted'"
             )
         if self.agent == "scripted" and self.env.controller in ("differential", "bicycle"):
             raise ParameterError(
