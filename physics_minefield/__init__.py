@@ -1,6 +1,6 @@
 """The minefield navigation task of Tan (2007) on a pymunk world, as two Gymnasium environments.
 
-Importing the package registers ``Minefield-v0`` and ``MinefieldContinuous-v0``, and the named
+Importing the package registers ``Minefield-v0``, ``MinefieldContinuous-v0`` and ``-v1``, and the named
 harder variants of ``VARIANTS`` (each documented on its card in docs/environments.md); it loads
 gymnasium, pymunk and NumPy only. Experiments with agents live in ``physics_minefield.lab``.
 """
@@ -24,6 +24,15 @@ if "MinefieldContinuous-v0" not in registry:
     register(
         id="MinefieldContinuous-v0",
         entry_point="physics_minefield.continuous:MinefieldContinuousEnv",
+        additional_wrappers=_ONE_HORIZON,
+    )
+# v1: the same world, steering on an observation that carries the target's bearing as (sin, cos) of its angle,
+# chosen by measurement over the octant (v0's) and a reading of the target's distance (docs/environments.md)
+if "MinefieldContinuous-v1" not in registry:
+    register(
+        id="MinefieldContinuous-v1",
+        entry_point="physics_minefield.continuous:MinefieldContinuousEnv",
+        kwargs={"bearing": "continuous"},
         additional_wrappers=_ONE_HORIZON,
     )
 

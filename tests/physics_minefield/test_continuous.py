@@ -204,3 +204,16 @@ def test_more_sonar_rays_are_named_by_angle_and_read_by_the_rule_and_the_lattice
     assert resolved_params("da", {}, steering)["explore_lattice"] == 9  # one random steering value a ray
     with pytest.raises(MinefieldError, match="sonar_rays=6"):
         MinefieldContinuousEnv(sonar_rays=6)
+
+
+def test_v1_steers_on_the_continuous_bearing_and_v0_stays_as_it_was():
+    v0, v1 = gym.make("MinefieldContinuous-v0"), gym.make("MinefieldContinuous-v1")
+    assert v0.observation_space.shape == (13,) and v1.observation_space.shape == (7,)
+    obs0, _ = v0.reset(seed=3)
+    obs1, _ = v1.reset(seed=3)
+    assert np.array_equal(obs0[:5], obs1[:5])  # the same field, the same sonar
+    assert v1.unwrapped.bearing == "continuous" and v0.unwrapped.bearing == "octant"
+    from physics_minefield.lab import agent_for
+
+    agent = agent_for(v1, seed=0)
+    assert agent.configuration.resolved["explore_lattice"] == 5 and agent.state_dim == 7
