@@ -107,6 +107,16 @@ def test_a_minefield_variant_runs_through_train_video_explain_and_report(tmp_pat
     assert run_main(["explain", str(agent), "--out", str(tmp_path / "rules")]) == 0
     assert "sonar[" in (tmp_path / "rules" / "rules.md").read_text()  # the rays by name (or angle, for nine)
     assert run_main(["report", str(out)]) == 0 and (out / "index.html").exists()
+    sweep, model = tmp_path / "sweep", "sonar_bias" if kind == BIAS else "sonar_gauss"
+    tiny = ["--trials", "10", "--runs", "1", "--evaluation-episodes", "2", "--quiet"]
+    args = ["noise-sweep", "--env", kind, "--noise-model", model, "--levels", "0,1", "--agents", "da", *tiny]
+    assert run_main([*args, "--out", str(sweep)]) == 0
+    swept = [json.loads(path.read_text())["variant"]["sha256"] for path in sweep.rglob("config.json")]
+    assert swept and set(swept) == {record["variant"]["sha256"]}  # every arm ran the variant
+    tuned = tmp_path / "tune"
+    args = ["tune", "--env", kind, "--space", "learning_rate=0.3:0.7", "--n-trials", "2", "--seed-groups", "0,1"]
+    assert run_main([*args, *tiny, "--out", str(tuned)]) == 0
+    assert kind in (tuned / "best.toml").read_text()
 
 
 def test_a_variant_noise_model_is_swept_and_the_agent_tuned(tmp_path):
