@@ -38,9 +38,14 @@ def drive(env, action, limit=5):
     ids=["steering", "moves", "speed", "fine-bearing", "continuous-bearing"],
 )
 def test_check_env_passes_without_warnings(kwargs):
+    with warnings.catch_warnings():  # making v0 notes that v1 exists (Gymnasium's notice of a newer version)
+        warnings.filterwarnings(
+            "ignore", message=".*MinefieldContinuous-v0 is out of date", category=DeprecationWarning
+        )
+        env = gym.make("MinefieldContinuous-v0", **kwargs).unwrapped
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        check_env(gym.make("MinefieldContinuous-v0", **kwargs).unwrapped, skip_render_check=False)
+        check_env(env, skip_render_check=False)
 
 
 def run(env, seed, episodes=20):
