@@ -5,8 +5,8 @@
 
 The earlier commit is checked out into a temporary git worktree and its kernel built there
 (``python setup.py build_ext --inplace``); each round runs one process per tree that trains the
-same DA agent (seed group 0, run 0) and times ``act`` + ``learn`` through the public API at its
-trained size, and one that times the stock environments' ``step`` (random valid actions, the
+same DA agent (the ``robust`` preset, seed group 0, run 0) and times ``act`` + ``learn`` through the
+public API at its trained size, and one that times the stock environments' ``step`` (random valid actions, the
 median over 20,000 steps, the best of three). Prints the medians and their ratios; writes
 ``benchmarks/compare_builds.json``.
 """
@@ -33,7 +33,10 @@ from physics_minefield.lab.config import ExperimentConfig, resolved_params
 from physics_minefield.lab.trials import run_seeds, run_trials
 from run import steady_step_cost
 config = ExperimentConfig(agent="da", trials={trials}, seed=0)
-agent = TDFalcon(13, n_actions=5, seed=run_seeds(0, 0)[1], **resolved_params("da", {{}}, config.env))
+# the robust preset named: the same parameters in every version (the lab's grid default adds loop breaking since
+# 0.4, whose cost benchmarks/run.py reports beside)
+params = resolved_params("da", {{"preset": "robust"}}, config.env)
+agent = TDFalcon(13, n_actions=5, seed=run_seeds(0, 0)[1], **params)
 _, trained = run_trials(config, 0, agent=agent)
 print(json.dumps({{"nodes": trained.n_nodes, "us": min(steady_step_cost(trained) for _ in range(3))}}))
 """
