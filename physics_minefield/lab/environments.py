@@ -46,7 +46,8 @@ def entry(kind: str) -> tuple[type, str | None]:
     if not isinstance(kind, str) or not kind.strip():
         raise ParameterError(f"env={kind!r} is not allowed: expected {ENTRY_HELP}")
     if is_stock(kind):
-        return _load(STOCK[kind], kind), None
+        module, _, name = STOCK[kind].partition(":")
+        return getattr(importlib.import_module(module), name), None
     module, sep, name = kind.rpartition(":")
     if sep:
         try:
@@ -87,11 +88,6 @@ def _import(module: str) -> ModuleType:
         del sys.modules[name]
         raise
     return loaded
-
-
-def _load(path: str, kind: str) -> type:
-    module, _, name = path.partition(":")
-    return getattr(importlib.import_module(module), name)
 
 
 def _spec_class(kind: str, env_id: str) -> type:
