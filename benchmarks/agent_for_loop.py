@@ -14,12 +14,17 @@ import argparse
 import json
 import multiprocessing
 import statistics
+import sys
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
-RULES = Path(__file__).resolve().parents[1] / "examples" / "minefield_rules.toml"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+RULES = EXAMPLES / "minefield_rules.toml"
+sys.path.insert(0, str(EXAMPLES))
+from hand_loop import train  # noqa: E402  (the README's loop, written once)
+
 #: each world: the Gymnasium id, its arguments, whether the agent starts from the example's rules, and the
 #: parameters given to agent_for beside the lab's own ("grid-plain": the grid without breaking loops)
 WORLDS = {
@@ -41,19 +46,7 @@ def one_seed(world: str, seed: int, trials: int) -> dict:
     env_id, arguments, rules, overrides = WORLDS[world]
     env = gym.make(env_id, **arguments)
     agent = agent_for(env, seed=seed, rules=RULES if rules else None, **overrides)
-    obs, info = env.reset(seed=seed)
-    successes = []
-    for _ in range(trials):
-        done = False
-        while not done:
-            action = agent.act(obs, info["action_mask"])
-            next_obs, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            agent.learn(obs, action, reward, next_obs, terminated, info["action_mask"], truncated=truncated)
-            obs = next_obs
-        successes.append(info["outcome"] == "success")
-        agent.exploration.step()
-        obs, info = env.reset()
+    successes = train(agent, env, seed, trials)
     greedy = 0
     fresh = gym.make(env_id, **arguments)
     obs, info = fresh.reset(seed=seed + 1_000_003)

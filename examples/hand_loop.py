@@ -16,27 +16,32 @@ import physics_minefield  # noqa: F401 - registers Minefield-v0
 from falcon_core import TDFalcon
 
 
+def train(agent: object, env: gym.Env, seed: int, trials: int) -> list[bool]:
+    """The README's loop: ``agent`` learns on ``env`` for ``trials`` trials from ``seed``; each trial's success."""
+    obs, info = env.reset(seed=seed)
+    successes = []
+    for _ in range(trials):
+        done = False
+        while not done:
+            action = agent.act(obs, info["action_mask"])
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            agent.learn(obs, action, reward, next_obs, terminated, info["action_mask"], truncated=truncated)
+            obs = next_obs
+        successes.append(info["outcome"] == "success")
+        agent.exploration.step()
+        obs, info = env.reset()
+    return successes
+
+
 def main(arguments: list[str]) -> None:
     call = ast.parse(arguments[0], mode="eval").body
     kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}  # dict(name=value, ...)
     seeds = [int(s) for s in arguments[1].split(",")]
     trials = int(arguments[2])
     for seed in seeds:
-        env = gym.make("Minefield-v0")
         agent = TDFalcon(state_dim=13, n_actions=5, seed=seed, **kwargs)
-        obs, info = env.reset(seed=seed)
-        successes = []
-        for _ in range(trials):
-            done = False
-            while not done:
-                action = agent.act(obs, info["action_mask"])
-                next_obs, reward, terminated, truncated, info = env.step(action)
-                done = terminated or truncated
-                agent.learn(obs, action, reward, next_obs, terminated, info["action_mask"], truncated=truncated)
-                obs = next_obs
-            successes.append(info["outcome"] == "success")
-            agent.exploration.step()
-            obs, info = env.reset()
+        successes = train(agent, gym.make("Minefield-v0"), seed, trials)
         print(f"{kwargs} seed {seed}: success after trial 1000 {np.mean(successes[1000:]):.3f}, {agent.n_nodes} nodes")
 
 
