@@ -19,6 +19,8 @@ import gymnasium as gym
 from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
 from falcon_core.presets import default_preset, preset_values
+from physics_minefield.continuous import BEARINGS as CONTINUOUS_BEARINGS
+from physics_minefield.continuous import CONTROLLERS
 
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
 DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo", "recurrent-ppo")  # Stable-Baselines3's and sb3-contrib's
@@ -35,8 +37,8 @@ def size_unit(agent: str) -> str:
     return {"bp": "hidden units", "scripted": "(no size)"}.get(agent, "nodes")
 
 
-SONARS, BEARINGS = ("grid", "continuous"), ("octant", "fine", "continuous")
-CONTROLLERS = ("steering", "moves", "differential", "bicycle")  # the continuous world's vehicles
+SONARS = ("grid", "continuous")
+BEARINGS = tuple(CONTINUOUS_BEARINGS)  # the continuous world's bearing encodings, as it names them
 
 
 #: environment arguments that only one of the two environments takes
@@ -364,9 +366,7 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     named = values.pop("preset", None)
     chosen = world_preset(env) if named is None and agent == "da" else None
     preset = named or chosen or default_preset(selection, continuous)
-    world = world_values(env) if named is None and chosen is None and agent == "da" else {}
-    if chosen == "noisy" and env.argument("sonar_filter") == "map":  # behind the map, states repeat: break loops
-        world = {"loop_break": LOOP_RUN}
+    world = world_values(env) if named is None and agent == "da" else {}
     if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
         world = {**world, **preset_values("knowledge")}
         world.pop("loop_break", None)  # measured with the knowledge preset: no gain (docs/method.md)
@@ -380,11 +380,15 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
 def world_preset(env: EnvConfig) -> str | None:
     """The preset DA runs by default in this world where one was measured best there (None: the library's
     default): ``noisy`` in the grid world under sonar noise."""
+    return "noisy" if sonar_noise(env) and env.family == "discrete" else None
+
+
+def sonar_noise(env: EnvConfig) -> bool:
+    """Whether the world's sonar is noisy (a sonar model at a level above 0)."""
     from physics_minefield.noise import parse_noise
 
     noise = env.argument("noise")
-    noisy = any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(noise or ""))
-    return "noisy" if noisy and env.family == "discrete" else None
+    return any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(noise or ""))
 
 
 LOOP_RUN = 3  # the grid world's loop_break: chosen on seed group 0 by its worst run, confirmed on groups 4-6
@@ -401,8 +405,9 @@ def world_values(env: EnvConfig) -> dict:
     moves, containment 0.99 and verification (margin 0.4) whose look-ups read only the boxes that
     contain the state.
     """
-    if env.family == "discrete":
-        return {"loop_break": LOOP_RUN}
+    if env.family == "discrete":  # where exact states repeat: clean sonar, or behind the map filter
+        repeats = not sonar_noise(env) or env.argument("sonar_filter") == "map"
+        return {"loop_break": LOOP_RUN} if repeats else {}
     if env.family != "continuous":
         return {}
     if env.steering:

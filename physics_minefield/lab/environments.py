@@ -25,14 +25,13 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core import ParameterError
+from physics_minefield.lab.storage import SOURCE_PACKAGES
 
 STOCK = {
     "discrete": "physics_minefield.env:MinefieldEnv",
     "continuous": "physics_minefield.continuous:MinefieldContinuousEnv",
 }
 ENTRY_HELP = "discrete, continuous, a registered Gymnasium id, module:Id-v0, module:Class or path/file.py:Class"
-#: the packages whose code the package's own source hash covers (a variant inside them adds nothing to hash)
-OWN_PACKAGES = ("falcon_core", "physics_minefield", "render")
 
 
 def is_stock(kind: str) -> bool:
@@ -225,7 +224,7 @@ def variant_source(kind: str) -> dict | None:
     cls, _ = entry(kind)
     module = sys.modules.get(cls.__module__)
     top = cls.__module__.partition(".")[0]
-    if top in OWN_PACKAGES or module is None or getattr(module, "__file__", None) is None:
+    if top in SOURCE_PACKAGES or module is None or getattr(module, "__file__", None) is None:  # hashed already
         return None
     path = Path(module.__file__).resolve()
     package = sys.modules.get(top)
