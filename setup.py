@@ -20,7 +20,9 @@ def compiled(name: str, source: str) -> Extension:
 
 
 kernels = [
-    compiled("falcon_core._kernel", "falcon_core/_kernel.pyx"),  # TD-FALCON's per-step path
+    compiled("falcon_core._node_arrays", "falcon_core/_node_arrays.pyx"),  # the owner of a network's arrays
+    compiled("falcon_core._falcon_kernel", "falcon_core/_falcon_kernel.pyx"),  # TD-FALCON's per-step path
+    compiled("falcon_core._bp_kernel", "falcon_core/_bp_kernel.pyx"),  # the BP baseline's per-step path
     compiled("physics_minefield._map_update", "physics_minefield/_map_update.pyx"),  # the map filter's update
 ]
 extensions = cythonize(kernels, compiler_directives={"language_level": 3}, quiet=True)

@@ -6,8 +6,9 @@
 The earlier commit is checked out into a temporary git worktree and its kernel built there
 (``python setup.py build_ext --inplace``); each round runs one process per tree that trains the
 same DA agent (the ``robust`` preset, seed group 0, run 0) and times ``act`` + ``learn`` through the
-public API at its trained size, and one that times the stock environments' ``step`` (random valid actions, the
-median over 20,000 steps, the best of three). Prints the medians and their ratios; writes
+public API at its trained size, one that does the same on the NumPy backend (after fewer trials),
+and one that times the stock environments' ``step`` (random valid actions, the median over 20,000
+steps, the best of three). Prints the medians and their ratios; writes
 ``benchmarks/compare_builds.json``.
 """
 
@@ -36,7 +37,7 @@ config = ExperimentConfig(agent="da", trials={trials}, seed=0)
 # the robust preset named: the same parameters in every version (the lab's grid default adds loop breaking since
 # 0.4, whose cost benchmarks/run.py reports beside)
 params = resolved_params("da", {{"preset": "robust"}}, config.env)
-agent = TDFalcon(13, n_actions=5, seed=run_seeds(0, 0)[1], **params)
+agent = TDFalcon(13, n_actions=5, seed=run_seeds(0, 0)[1], backend={backend!r}, **params)
 _, trained = run_trials(config, 0, agent=agent)
 print(json.dumps({{"nodes": trained.n_nodes, "us": min(steady_step_cost(trained) for _ in range(3))}}))
 """
@@ -56,9 +57,9 @@ print(json.dumps({{name: min(median_us(stepper(env, np.random.default_rng(0)), 2
 """
 
 
-def measure(tree: Path, trials: int, template: str = MEASURE) -> dict:
+def measure(tree: Path, trials: int, template: str = MEASURE, backend: str = "compiled") -> dict:
     """One process: train in ``tree``'s code and time its steps (the best of three medians)."""
-    code = template.format(tree=str(tree), trials=trials)
+    code = template.format(tree=str(tree), trials=trials, backend=backend)
     out = subprocess.run([sys.executable, "-c", code], cwd=tempfile.gettempdir(), capture_output=True, text=True)
     if out.returncode:
         raise SystemExit(f"measuring {tree} failed:\n{out.stderr}")
@@ -70,6 +71,9 @@ def main() -> None:
     parser.add_argument("commit", help="the earlier commit to compare with")
     parser.add_argument("--rounds", type=int, default=2, help="alternating rounds of both trees (default 2)")
     parser.add_argument("--trials", type=int, default=1500, help="training trials before timing (default 1500)")
+    parser.add_argument(
+        "--numpy-trials", type=int, default=300, help="training trials of the NumPy backend's agent (default 300)"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         old = Path(folder) / "old"
@@ -84,6 +88,8 @@ def main() -> None:
                     "new": measure(ROOT, args.trials),
                     "old_env": measure(old, 0, MEASURE_ENV),
                     "new_env": measure(ROOT, 0, MEASURE_ENV),
+                    "old_numpy": measure(old, args.numpy_trials, backend="numpy"),
+                    "new_numpy": measure(ROOT, args.numpy_trials, backend="numpy"),
                 }
                 for _ in range(args.rounds)
             ]
@@ -98,6 +104,8 @@ def main() -> None:
         }
         for world in rounds[0]["new_env"]
     }
+    numpy_old = statistics.median(r["old_numpy"]["us"] for r in rounds)
+    numpy_new = statistics.median(r["new_numpy"]["us"] for r in rounds)
     result = {
         "commit": args.commit,
         "trials": args.trials,
@@ -106,10 +114,15 @@ def main() -> None:
         "new_us": new_us,
         "speed_up": old_us / new_us,
         "env_step": steps,
+        "numpy_backend": {"trials": args.numpy_trials, "old_us": numpy_old, "new_us": numpy_new},
     }
     print(
         f"DA act + learn at {rounds[0]['new']['nodes']} nodes: {args.commit} {old_us:.2f} us, this tree "
         f"{new_us:.2f} us: {old_us / new_us:.2f}x"
+    )
+    print(
+        f"DA act + learn on the NumPy backend at {rounds[0]['new_numpy']['nodes']} nodes: {args.commit} "
+        f"{numpy_old:.1f} us, this tree {numpy_new:.1f} us: {numpy_new / numpy_old:.3f} of the earlier time"
     )
     for world, step in steps.items():
         print(

@@ -13,21 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def derived(overlap: np.ndarray, input_norm: object, node_norms: np.ndarray, inv: np.ndarray, gamma: float):
-    """Choice term, match and containment from overlaps (one formula for ``fill`` and ``patch``).
-
-    ``input_norm`` is |x| (one number, or one per overlap). The match of an input with |x| = 0
-    is 1 (nothing to mismatch); the containment of a node with |w| = 0 is 1 (an empty box is
-    treated as containing every input).
-    """
-    term = (overlap * inv) * gamma
-    input_norm = np.broadcast_to(np.asarray(input_norm, dtype=np.float64), overlap.shape)
-    match = np.ones_like(overlap)
-    np.divide(overlap, input_norm, out=match, where=input_norm > 0.0)
-    fit = np.ones_like(overlap)
-    np.divide(overlap, node_norms, out=fit, where=node_norms > 0.0)
-    return term, match, fit
+from falcon_core.equations import activation_terms
 
 
 class ActivationCache:
@@ -68,7 +54,7 @@ class ActivationCache:
         self.used = min(self.used + 1, len(self.keys))
         overlap = np.minimum(weights, x).sum(axis=1)
         self.overlap[slot, :n] = overlap
-        term, match, fit = derived(overlap, norm, norms, inv, self.gamma)
+        term, match, fit = activation_terms(overlap, norm, norms, inv, self.gamma)
         self.term[slot, :n] = term
         self.match[slot, :n] = match
         self.match[slot, n - 1] = 1.0  # the uncommitted node matches everything
@@ -81,13 +67,18 @@ class ActivationCache:
         if not used:
             return
         overlap = np.minimum(self.inputs[:used], row).sum(axis=1)
-        term, match, fit = derived(
+        term, match, fit = activation_terms(
             overlap, self.input_norms[:used], np.full(used, norm), np.full(used, inv), self.gamma
         )
         self.overlap[:used, j] = overlap
         self.term[:used, j] = term
         self.match[:used, j] = 1.0 if uncommitted else match
         self.fit[:used, j] = fit
+
+    @property
+    def capacity(self) -> int:
+        """Nodes the cache has room for."""
+        return self.overlap.shape[1]
 
     def grow(self, capacity: int) -> None:
         """Make room for ``capacity`` nodes."""

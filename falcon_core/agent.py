@@ -7,6 +7,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from falcon_core.equations import argmax_random, random_valid
 from falcon_core.exploration import EpsilonSchedule
 from falcon_core.inputs import check_mask
 
@@ -51,7 +52,6 @@ class Agent(Protocol):
         next_state: object,
         terminated: bool,
         next_mask: object = None,
-        next_action: object = None,
         truncated: bool = False,
     ) -> float: ...
 
@@ -88,15 +88,3 @@ class DiscreteAgent:
 
     def _argmax_random(self, values: np.ndarray) -> int:
         return argmax_random(self.rng, values)
-
-
-def random_valid(rng: np.random.Generator, valid: np.ndarray) -> int:
-    """A valid action drawn uniformly (one draw of ``rng``)."""
-    actions = np.flatnonzero(valid)
-    return int(actions[rng.integers(actions.size)])
-
-
-def argmax_random(rng: np.random.Generator, values: np.ndarray) -> int:
-    """Index of the largest value, ties broken at random (a draw of ``rng`` only when there is a tie)."""
-    best = np.flatnonzero(values == values.max())
-    return int(best[0] if best.size == 1 else best[rng.integers(best.size)])

@@ -1,8 +1,10 @@
 """Which implementation runs the per-step path: the compiled kernel or the NumPy reference.
 
-The kernel (``falcon_core._kernel``) is built by ``pip install .`` where a C compiler exists;
-the NumPy backend (``falcon_core.reference``) implements the same equations in readable
-vectorised form, and the two make the same decisions (the tests run them in lockstep).
+The compiled parts (the network's arrays ``falcon_core._node_arrays``, TD-FALCON's kernel
+``falcon_core._falcon_kernel`` and the BP baseline's ``falcon_core._bp_kernel``) are built by
+``pip install .`` where a C compiler exists; the NumPy backend (``falcon_core.reference`` on
+``falcon_core.node_arrays``) implements the same equations in readable vectorised form, and the
+two make the same decisions (the tests run them in lockstep).
 """
 
 from __future__ import annotations
@@ -14,15 +16,16 @@ import numpy as np
 
 from falcon_core.agent import Decision
 from falcon_core.errors import ParameterError, check_choice
+from falcon_core.node_arrays import NodeArrays
 from falcon_core.reference import Reference
 
 if TYPE_CHECKING:
     from falcon_core.td_falcon import TDFalcon
 
 try:
-    from falcon_core import _kernel
+    from falcon_core import _bp_kernel, _falcon_kernel, _node_arrays
 except ImportError:  # built without a compiler: the NumPy backend serves alone
-    _kernel = None
+    _bp_kernel = _falcon_kernel = _node_arrays = None
 
 BACKENDS = ("auto", "compiled", "numpy")
 _warned = False
@@ -34,7 +37,7 @@ class NumpyBackendWarning(RuntimeWarning):
 
 def backend() -> str:
     """The backend that ``backend="auto"`` selects on this installation: "compiled" or "numpy"."""
-    return "numpy" if _kernel is None else "compiled"
+    return "numpy" if _falcon_kernel is None else "compiled"
 
 
 def resolve_backend(name: str) -> str:
@@ -43,10 +46,10 @@ def resolve_backend(name: str) -> str:
     check_choice("backend", name, BACKENDS)
     if name == "numpy":
         return "numpy"
-    if _kernel is None:
+    if _falcon_kernel is None:
         if name == "compiled":
             raise ParameterError(
-                "backend='compiled' is not available: the extension falcon_core._kernel was not built "
+                "backend='compiled' is not available: falcon_core's compiled extensions were not built "
                 "(reinstall with a C compiler present, `pip install .`), or pass backend='numpy'"
             )
         if not _warned:
@@ -62,11 +65,17 @@ def resolve_backend(name: str) -> str:
     return "compiled"
 
 
-def new_kernel(name: str, *args: object) -> object:
-    """A compiled kernel object (``Kernel`` for TD-FALCON, ``BPKernel`` for the BP baseline)."""
-    if _kernel is None:
+def node_arrays(name: str) -> type:
+    """The owner of a network's arrays for the backend ``name`` ("compiled" or "numpy", as ``resolve_backend``
+    gave it): the kernel reads and writes the compiled one."""
+    return NodeArrays if name == "numpy" else _node_arrays.NodeArrays
+
+
+def bp_kernel(state_dim: int, n_actions: int, params: object) -> object:
+    """The BP baseline's compiled kernel for these sizes and ``BPParameters``."""
+    if _bp_kernel is None:
         raise ParameterError("the compiled kernel is not built")
-    return getattr(_kernel, name)(*args)
+    return _bp_kernel.BPKernel(state_dim, n_actions, params)
 
 
 class FalconBackend(Protocol):
@@ -83,7 +92,7 @@ class FalconBackend(Protocol):
     def act(self, state: object, mask: object, explore: bool) -> int | np.ndarray: ...
 
     def learn(self, *transition: object) -> float:
-        """(state, action, reward, next_state, done, next_mask, next_action) -> the new Q."""
+        """(state, action, reward, next_state, done, next_mask) -> the new Q."""
         ...
 
     def q_value(self, state: object, action: object) -> float: ...
@@ -99,13 +108,12 @@ def falcon_backend(agent: TDFalcon) -> FalconBackend:
     if agent.backend == "numpy":
         return Reference(agent.art, agent.params, agent.inputs, direct, agent.rng, agent.exploration)
     inputs = agent.inputs
-    kernel = new_kernel(
-        "Kernel",
+    kernel = _falcon_kernel.Kernel(
         inputs.state_dim,
         agent.art.channels[0].indices,
         inputs.n_actions or 0,
         inputs.action_dim or 0,
-        agent.params.to_dict(),
+        agent.params,
         direct,
     )
     kernel.literal = agent.enumeration == "literal"

@@ -7,14 +7,14 @@ is made for them and writes them in place. They make the same decisions and lear
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from falcon_core.agent import Decision, argmax_random, random_valid
-from falcon_core.backends import new_kernel
+from falcon_core.agent import Decision
+from falcon_core.backends import bp_kernel
+from falcon_core.equations import argmax_random, random_valid
 from falcon_core.errors import fail
 
 
@@ -126,8 +126,8 @@ class BPCompiled:
     boolean mask or None) at C speed and answers a sentinel for any other, which is then checked (raising if
     it is wrong) and converted once."""
 
-    def __init__(self, weights: BPWeights, params: dict, state_dim: int, n_actions: int, checks: BPChecks, rng):
-        self.kernel = new_kernel("BPKernel", state_dim, n_actions, params)
+    def __init__(self, weights: BPWeights, params: object, state_dim: int, n_actions: int, checks: BPChecks, rng):
+        self.kernel = bp_kernel(state_dim, n_actions, params)
         self.kernel.bind(weights.w1, weights.w2, weights.dw1, weights.dw2)
         self.checks, self.rng = checks, rng
 
@@ -175,4 +175,4 @@ def bp_backend(
     """The backend ``name`` ("numpy" or "compiled", as ``resolve_backend`` gave it) on ``weights``."""
     if name == "numpy":
         return BPReference(weights, params, state_dim, checks, rng)
-    return BPCompiled(weights, dataclasses.asdict(params), state_dim, n_actions, checks, rng)
+    return BPCompiled(weights, params, state_dim, n_actions, checks, rng)

@@ -98,7 +98,6 @@ class BPQLearner(DiscreteAgent):
         next_state: object,
         terminated: bool,
         next_mask: object = None,
-        next_action: object = None,
         truncated: bool = False,
     ) -> float:
         """One online backprop step toward the TD target; returns that target.

@@ -1,10 +1,8 @@
-"""Exploration: the decaying epsilon-greedy schedule of the paper, and the lattice of random continuous actions."""
+"""Exploration: the decaying epsilon-greedy schedule of the paper."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import numpy as np
 
 from falcon_core.errors import ParameterError, check_range
 
@@ -37,10 +35,3 @@ class EpsilonSchedule:
         """Advance by one trial and return the new rate."""
         self.trial += 1
         return self.value
-
-
-def lattice_point(action: np.ndarray, lattice: int | None) -> np.ndarray:
-    """``action`` (in [0, 1]) moved to the nearest of ``lattice`` evenly spaced values per entry (None: unchanged)."""
-    if lattice is None:
-        return action
-    return np.round(action * (lattice - 1)) / (lattice - 1)

@@ -15,7 +15,7 @@ from collections import deque
 
 import numpy as np
 
-from falcon_core.agent import random_valid
+from falcon_core.equations import random_valid
 
 
 class LoopBreaker:

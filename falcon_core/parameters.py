@@ -16,14 +16,17 @@ from falcon_core.errors import ParameterError, check_choice, check_int, check_ra
 TERMINALS = ("direct", "bootstrap", "absorbing")
 TIMEOUTS = ("terminal", "bootstrap")
 BOUNDS = ("upper", "both", "none")
-SWITCHES = ("perfect_mismatch", "learn_reward_choice", "lookup_vigilance", "lookup_containment")
-#: switches measured and retired in version 0.3: the only value an agent file of an earlier version may hold
+SWITCHES = ("learn_reward_choice", "lookup_vigilance", "lookup_containment")
+#: switches retired (measured and lost in version 0.3; used by no preset, study or result in version 0.4), each with
+#: the only value an agent file of an earlier version may hold and the version that removed it
 RETIRED = {
-    "verify_tracking": True,
-    "selection_q_floor": None,
-    "action_learning": "widen",
-    "explore_spread": None,
-    "blend_margin": None,
+    "verify_tracking": (True, "0.3"),
+    "selection_q_floor": (None, "0.3"),
+    "action_learning": ("widen", "0.3"),
+    "explore_spread": (None, "0.3"),
+    "blend_margin": (None, "0.3"),
+    "td_rule": ("q", "0.4"),
+    "perfect_mismatch": (False, "0.4"),
 }
 
 
@@ -50,7 +53,6 @@ class FalconParameters:
     learning_rate: float = 0.5  # TD learning rate alpha of the Q update, in [0, 1]
     discount: float = 0.9  # TD discount gamma, in [0, 1]
     initial_q: float = 0.5  # Q of a state-action pair nothing is known about, in [0, 1]
-    td_rule: str = "q"  # "q" (Q-learning: max over next actions) or "sarsa" (the next action taken)
     bound: str = "upper"  # the Q update: "upper" Q + a TD (1 - Q) (the paper's bounded rule), "both" (that for
     #   TD >= 0, Q + a TD Q for TD < 0: a high Q can fall), "none" Q + a TD; each clipped to [0, 1]
     timeout: str = "terminal"  # a truncated step (a time limit): "terminal" (learned as an end of the episode,
@@ -66,7 +68,6 @@ class FalconParameters:
     containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
     #   in [0, 1]; None: every node competes
     q_window: tuple | None = (-0.10, 0.20)  # (low, high): a node learns a target only within this of its Q
-    perfect_mismatch: bool = False  # learning stops at a reset node with a perfect state match, overwriting it
     rule_hold: float | None = None  # DA: an inserted rule's node holds while its Q >= this, in [0, 1]: a held
     #   winner is exploited even at an exploring step, and learns only states its box contains (it never widens);
     #   once its Q falls below this it is released for good; None: inserted nodes are ordinary nodes
@@ -95,7 +96,6 @@ class FalconParameters:
                 f"epsilon_floor={self.epsilon_floor!r} is not allowed: expected at most "
                 f"epsilon_start={self.epsilon_start!r}"
             )
-        check_choice("td_rule", self.td_rule, ("q", "sarsa"))
         check_choice("terminal", self.terminal, TERMINALS)
         check_choice("timeout", self.timeout, TIMEOUTS)
         check_choice("bound", self.bound, BOUNDS)
@@ -167,13 +167,14 @@ def upgrade_parameters(saved: dict) -> dict:
     """Parameters saved by earlier versions in today's names: version 0.1's two terminal settings became one,
     and a switch retired since is dropped when it holds the only value it may now have (refused otherwise)."""
     params = dict(saved)
-    for name, only in RETIRED.items():
+    for name, (only, removed) in RETIRED.items():
         if name in params:
             value = params.pop(name)
             if value != only:
+                earlier = f"0.{int(removed.split('.')[1]) - 1}"
                 raise ParameterError(
-                    f"{name}={value!r}: this agent was saved with a switch that version 0.3 removed (measured and "
-                    "retired): install version 0.2 to load it"
+                    f"{name}={value!r}: this agent was saved with a switch that version {removed} removed (retired): "
+                    f"install version {earlier} to load it"
                 )
     if "bounded" in params:
         params["bound"] = "upper" if params.pop("bounded") else "none"
@@ -183,14 +184,3 @@ def upgrade_parameters(saved: dict) -> dict:
     for dead in ("selection_reward_vigilance", "q_readout"):
         params.pop(dead, None)
     return params
-
-
-def td_update(q: float, td: float, rate: float, bound: str) -> float:
-    """The new Q after a TD error ``td`` at learning rate ``rate`` under ``bound``, clipped to [0, 1]."""
-    if bound == "upper" or (bound == "both" and td >= 0.0):
-        q_new = q + rate * td * (1.0 - q)
-    elif bound == "both":
-        q_new = q + rate * td * q
-    else:
-        q_new = q + rate * td
-    return min(1.0, max(0.0, q_new))

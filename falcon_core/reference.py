@@ -1,19 +1,21 @@
-"""TD-FALCON's per-step path in NumPy: the equations of docs/method.md, section 2, one method each.
+"""TD-FALCON's per-step path in NumPy: the steps of docs/method.md, section 2, one method each.
 
 This is the readable reference and the backend where the kernel is not built; the compiled
-kernel (``falcon_core._kernel.Kernel``) makes the same decisions and is tested in lockstep
-with it. The one cache it keeps is the network's own (``falcon_core.activation_cache``).
+kernel (``falcon_core._falcon_kernel.Kernel``) makes the same decisions and is tested in lockstep
+with it. The equations it applies are ``falcon_core.equations``; the one cache it keeps is the
+network's own (``falcon_core.activation_cache``), which the NumPy backend's speed needs (docs/method.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from falcon_core.agent import Decision, argmax_random, random_valid
-from falcon_core.exploration import EpsilonSchedule, lattice_point
-from falcon_core.fusion_art import Activation, FusionART, first_resonant
+from falcon_core.agent import Decision
+from falcon_core.equations import argmax_random, box_centre, first_resonant, lattice_point, random_valid, td_update
+from falcon_core.exploration import EpsilonSchedule
+from falcon_core.fusion_art import Activation, FusionART
 from falcon_core.inputs import Inputs
-from falcon_core.parameters import FalconParameters, td_update
+from falcon_core.parameters import FalconParameters
 
 STATE, ACTION, REWARD = 0, 1, 2
 _GREEDY_REWARD = np.array([1.0, 0.0])  # x3 of DA selection: ask for the highest reward
@@ -70,7 +72,6 @@ class Reference:
         next_state: object,
         done: bool,
         next_mask: object,
-        next_action: object,
     ) -> float:
         """The new Q(S, A) by the TD rule (or the terminal rule), learned into the network and returned."""
         p = self.params
@@ -84,8 +85,6 @@ class Reference:
             q = self._q_coded(x1, x2)
             if done:
                 future = reward if p.terminal == "bootstrap" else 0.0
-            elif p.td_rule == "sarsa":
-                future = self._q_coded(self._state(next_state, "next_state"), self._action(next_action, "next_action"))
             else:
                 future = self._max_q(self._state(next_state, "next_state"), next_mask)
             q_new = td_update(q, reward + p.discount * future - q, p.learning_rate, p.bound)
@@ -146,7 +145,7 @@ class Reference:
                 q_of_proposed = q_of_action[np.argmax(art.weights(ACTION)[:n] * valid, axis=1)]
             ok[:n] &= q_of_proposed >= self._readout()[:n] - p.verify_margin
         ok[n] = True
-        return first_resonant(choice, state.match, ok, p.rho[STATE])[0]
+        return first_resonant(choice, state.match, ok, p.rho[STATE])
 
     def _competing(self, state: Activation) -> np.ndarray:
         """Which nodes may compete for the state: those whose box holds it by ``containment`` (and the
@@ -184,7 +183,7 @@ class Reference:
             ok[n] = True
             resonant = ok[nodes, np.arange(actions.size)] & (state.match[nodes] >= p.rho[STATE])
             for column in np.flatnonzero(~resonant):
-                nodes[column] = first_resonant(choice[:, column], state.match, ok[:, column], p.rho[STATE])[0]
+                nodes[column] = first_resonant(choice[:, column], state.match, ok[:, column], p.rho[STATE])
         q = self._readout()[nodes]
         q[nodes == n] = p.initial_q
         return q, nodes
@@ -215,7 +214,7 @@ class Reference:
         else:
             ok = art.match(ACTION, x2) >= p.rho[ACTION]
             ok[n] = True
-            j, _ = first_resonant(choice, art.match(STATE, x1), ok, p.rho[STATE])
+            j = first_resonant(choice, art.match(STATE, x1), ok, p.rho[STATE])
         return p.initial_q if j == n else float(self._readout()[j])
 
     # ----------------------------------------------------------------- learning
@@ -251,8 +250,8 @@ class Reference:
                 ok[:n] &= ~art.held | own
             ok[:n] &= ~art.given | inside  # a given rule, held or released, learns only states its box contains
         ok[n] = True
-        j, overwrite = first_resonant(choice, state.match, ok, p.rho[STATE], p.perfect_mismatch)
-        art.learn_node((x1, x2, x3), j, overwrite)
+        j = first_resonant(choice, state.match, ok, p.rho[STATE])
+        art.learn_node((x1, x2, x3), j)
         if p.rule_hold is not None and j < n and art.held[j]:
             art.assign(REWARD, j, x3)  # its Q is the target, up as well as down; its boxes stay (the state inside)
         return j
@@ -272,8 +271,7 @@ class Reference:
         return self.art.weights(REWARD)[:, 0]
 
     def _box_centre(self, w2: np.ndarray) -> np.ndarray:
-        d = self.inputs.action_dim
-        return np.clip(0.5 * (w2[:d] + 1.0 - w2[d:]), 0.0, 1.0)
+        return box_centre(w2, self.inputs.action_dim)
 
     def _random_action(self) -> np.ndarray:
         """A random continuous action: uniform, or on the ``explore_lattice`` points of every entry."""

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from falcon_core.agent import Decision, DiscreteAgent
-from falcon_core.backends import falcon_backend, resolve_backend
+from falcon_core.backends import falcon_backend, node_arrays, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int
 from falcon_core.fusion_art import Channel, FusionART, check_channel_size
 from falcon_core.inputs import Inputs, check_flag, check_no_exclusion
@@ -86,6 +86,7 @@ class TDFalcon(DiscreteAgent):
                     f"state_dim={self.state_dim}: indices must lie in [0, {self.state_dim - 1}]; pass "
                     "complement_state='all', 'none' or your own indices"
                 )
+        self.backend = resolve_backend(backend)
         self.art = FusionART(
             [
                 Channel(self.state_dim, p.alpha[0], p.beta[0], p.gamma[0], p.rho[0], p.complement_state),
@@ -94,9 +95,8 @@ class TDFalcon(DiscreteAgent):
                 ),
                 Channel(1, p.alpha[2], p.beta[2], p.gamma[2], p.rho[2], True),
             ],
-            perfect_mismatch=p.perfect_mismatch,
+            arrays=node_arrays(self.backend),
         )
-        self.backend = resolve_backend(backend)
         self.enumeration = str(check_choice("enumeration", enumeration, ENUMERATIONS))
         if self.enumeration == "literal" and (self.selection != "enumerate" or self.backend != "compiled"):
             raise ParameterError(
@@ -104,7 +104,7 @@ class TDFalcon(DiscreteAgent):
                 f"{self.backend!r}: it times action enumeration in the compiled kernel only"
             )
         self.inputs = Inputs(self.state_dim, self.n_actions, self.action_dim)  # the checks of what act and learn get
-        self._sarsa, self._timeout_ends = p.td_rule == "sarsa", p.timeout == "terminal"
+        self._timeout_ends = p.timeout == "terminal"
         self._inserted: dict[int, list[np.ndarray]] = {}  # node -> its weights (one array a channel) when inserted
         self._backend = falcon_backend(self)
         self.loops = None if p.loop_break is None else LoopBreaker(p.loop_break)  # the episode's memory
@@ -151,7 +151,6 @@ class TDFalcon(DiscreteAgent):
         next_state: object,
         terminated: bool,
         next_mask: object = None,
-        next_action: object = None,
         truncated: bool = False,
     ) -> float:
         """Learn one transition by the TD rule (eq 10) and return the new Q(state, action).
@@ -161,20 +160,18 @@ class TDFalcon(DiscreteAgent):
         reward ("direct"), or a TD step with max Q(s') := the reward ("bootstrap") or 0
         ("absorbing"). A truncated step is terminal too under ``timeout="terminal"`` (the paper's
         time-out, a failure), and an ordinary TD step from ``next_state`` and ``next_mask`` under
-        ``timeout="bootstrap"``. SARSA needs ``next_action``.
+        ``timeout="bootstrap"``.
         """
         if terminated is not True and terminated is not False:  # the check only where it is not a plain bool
             terminated = check_flag("terminated", terminated)
         if truncated is not True and truncated is not False:
             truncated = check_flag("truncated", truncated)
         done = terminated or (truncated and self._timeout_ends)
-        if self._sarsa and next_action is None and not done:
-            raise ParameterError("next_action=None is not allowed with td_rule='sarsa': pass the next action")
         if self.continuous and next_mask is not None:
             check_no_exclusion("next_mask", next_mask)
         if self.loops is not None and (terminated or truncated):
             self.loops.begin()
-        return self._backend.learn(state, action, reward, next_state, done, next_mask, next_action)
+        return self._backend.learn(state, action, reward, next_state, done, next_mask)
 
     def q_value(self, state: object, action: object) -> float:
         """Q(state, action) read from the resonating node (``initial_q`` when none is known)."""

@@ -123,11 +123,10 @@ class EnvAgent:
         environment the agent was made for for that many steps (returns the agent)."""
         if (len(args) == 1 or "total_timesteps" in kwargs) and len(args) <= 1 and set(kwargs) <= _TRAINING:
             return self._train(*args, **kwargs)
-        names = ("state", "action", "reward", "next_state", "terminated", "next_mask", "next_action", "truncated")
+        names = ("state", "action", "reward", "next_state", "terminated", "next_mask", "truncated")
         transition = {**dict(zip(names, args)), **kwargs}
-        for key in ("action", "next_action"):
-            if transition.get(key) is not None:
-                transition[key] = self._agent_action(transition[key])
+        if transition.get("action") is not None:
+            transition["action"] = self._agent_action(transition["action"])
         for key in ("state", "next_state"):
             if key in transition:
                 transition[key] = self._observed(transition[key])

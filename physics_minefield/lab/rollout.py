@@ -49,15 +49,11 @@ def play(
     """Play one episode from ``obs`` and ``info`` (just after a reset); learn every transition if ``learn``.
 
     A time-out is passed to ``learn`` as ``truncated`` with the next state's true mask, so the
-    agent's own ``timeout`` setting decides whether it ends the episode; SARSA chooses the next
-    action at a time-out only when the agent bootstraps there.
+    agent's own ``timeout`` setting decides whether it ends the episode.
     """
     begin = getattr(agent, "begin_episode", None)  # an agent with a memory of the episode starts it afresh
     if begin is not None:
         begin()
-    params = getattr(agent, "params", None)
-    sarsa = learn and getattr(params, "td_rule", "q") == "sarsa"
-    bootstrapped = getattr(params, "timeout", "terminal") == "bootstrap"
     clock = time.perf_counter_ns
     t0 = clock()
     action = agent.act(obs, info.get("action_mask"), explore=explore)
@@ -72,15 +68,10 @@ def play(
         done = terminated or truncated
         next_mask = None if terminated else info.get("action_mask")  # a time-out keeps its true mask
         next_action = None
-        if sarsa:  # the next action is chosen first: its Q is the target
-            if not done or (truncated and bootstrapped):
-                next_action = agent.act(next_obs, next_mask, explore=explore)
-            agent.learn(obs, action, reward, next_obs, terminated, next_mask, next_action, truncated)
-        else:
-            if learn:
-                agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
-            if not done:
-                next_action = agent.act(next_obs, next_mask, explore=explore)
+        if learn:
+            agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
+        if not done:
+            next_action = agent.act(next_obs, next_mask, explore=explore)
         t3 = clock()
         agent_ns += t3 - t2
         cycle_ns += t3 - t1

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SKIP = shutil.ignore_patterns(".git", ".venv", ".ci-venv", "build", "*.egg-info", "*.so", "_kernel.c", "__pycache__")
+SKIP = shutil.ignore_patterns(".git", ".venv", ".ci-venv", "build", "*.egg-info", "*.so", "*.c", "__pycache__")
 
 
 def test_a_failing_compiler_gives_a_numpy_only_install_with_one_warning(tmp_path):

@@ -102,9 +102,9 @@ def test_bp_refuses_a_negative_action_and_a_nan_reward(backend):
     [
         (lambda: BPQLearner(3, 2, bounded="yes"), "bounded"),
         (lambda: TDFalcon(3, n_actions=2, learn_reward_choice=1), "learn_reward_choice"),
-        (lambda: TDFalcon(3, n_actions=2, perfect_mismatch=0.0), "perfect_mismatch"),
+        (lambda: TDFalcon(3, n_actions=2, lookup_vigilance=0.0), "lookup_vigilance"),
     ],
-    ids=["bp-bounded-yes", "bounded-1", "perfect-mismatch-0.0"],
+    ids=["bp-bounded-yes", "bounded-1", "lookup-vigilance-0.0"],
 )
 def test_switches_take_only_booleans(make, name):
     with pytest.raises(ParameterError, match=name):
@@ -146,10 +146,20 @@ def test_every_preset_runs_on_a_three_value_state(preset):
         ({"selection": "enumerate", "verify_margin": 0.25}, "verify_margin"),
         ({"selection": "enumerate", "containment": 0.9}, "containment"),
         ({"preset": "paper", "verify_tracking": False}, "unknown parameter 'verify_tracking'"),
+        ({"td_rule": "sarsa"}, "unknown parameter 'td_rule'"),
+        ({"perfect_mismatch": True}, "unknown parameter 'perfect_mismatch'"),
         ({"selection": "direct", "enumeration": "literal"}, "enumeration"),
         ({"lookup_containment": True, "containment": None}, "lookup_containment"),
     ],
-    ids=["verify-under-ae", "containment-under-ae", "retired-switch", "literal-under-da", "lookup-without-containment"],
+    ids=[
+        "verify-under-ae",
+        "containment-under-ae",
+        "retired-switch",
+        "retired-sarsa",
+        "retired-perfect-mismatch",
+        "literal-under-da",
+        "lookup-without-containment",
+    ],
 )
 def test_a_switch_without_effect_in_its_mode_is_refused(kwargs, name):
     with pytest.raises(ParameterError, match=name):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from falcon_core import Channel, FusionART, ParameterError
-from falcon_core.fusion_art import MATCH_TRACKING_STEP, first_resonant
+from falcon_core.equations import MATCH_TRACKING_STEP, first_resonant
 
 
 def two_channel(**kwargs) -> FusionART:
@@ -62,9 +62,9 @@ def test_match_tracking_order_and_raised_vigilance():
     state_match = np.array([0.9, 0.85, 0.95, 1.0])
     ok = np.array([False, True, True, True])
     # after resetting node 0 the vigilance is .9 + step: node 1 (.85) fails, node 2 (.95) resonates
-    assert first_resonant(choice, state_match, ok, 0.2) == (2, False)
+    assert first_resonant(choice, state_match, ok, 0.2) == 2
     # were node 2's match below .901 too, the search would end at the uncommitted node
-    assert first_resonant(choice, np.array([0.9, 0.85, 0.9005, 1.0]), ok, 0.2) == (3, False)
+    assert first_resonant(choice, np.array([0.9, 0.85, 0.9005, 1.0]), ok, 0.2) == 3
     assert MATCH_TRACKING_STEP == 0.001
 
 
@@ -75,17 +75,6 @@ def test_baseline_vigilance_is_restored_for_each_presentation():
     assert art.n_nodes == 2
     # state match .9 passes the baseline .5 again (it would fail a vigilance left at 1)
     assert art.resonate([[0.6, 0.4], [1.0, 0.0]], learn=False) == 0
-
-
-def test_perfect_mismatch_overwrites_instead_of_growing():
-    channels = [Channel(2, rho=0.5), Channel(2, rho=0.9, gamma=0.1)]  # node 0 out-competes the uncommitted one
-    plain, reference = FusionART(channels), FusionART(channels, perfect_mismatch=True)
-    for art in (plain, reference):
-        art.resonate([[0.5, 0.5], [1.0, 0.0]])
-        art.resonate([[0.5, 0.5], [0.0, 1.0]])  # same state (match exactly 1), other action
-    assert plain.n_nodes == 2
-    assert reference.n_nodes == 1
-    np.testing.assert_allclose(reference.weights(1)[0], [0.0, 1.0])
 
 
 @pytest.mark.parametrize(

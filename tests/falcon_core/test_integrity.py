@@ -1,7 +1,7 @@
 """Integrity of what an agent holds and saves: each test failed before its fix.
 
 Saved weights equal the live ones on both backends across every capacity boundary, the
-compiled kernel refuses arrays it would overrun, rewards outside [0, 1] are refused, any
+owner of the arrays refuses writes that would overrun them, rewards outside [0, 1] are refused, any
 number of actions works on both backends, and a hand-built agent complement-codes its state.
 """
 
@@ -43,7 +43,7 @@ def test_save_and_load_across_capacity_boundaries_keep_the_live_arrays_and_the_l
     agent.save(path)
     with np.load(path) as saved:
         for k in range(3):
-            live = agent.art.storage()[0][k][: agent.n_nodes + 1]
+            live = agent.art.nodes.weights(k)
             np.testing.assert_array_equal(saved[f"w{k}"], live)
     loaded = TDFalcon.load(path)
     rng = np.random.default_rng(1)
@@ -66,30 +66,47 @@ def test_rules_and_insert_rules_read_the_live_weights(backend_name):
     np.testing.assert_allclose(agent.art.weights(2)[0], [0.375, 0.1484375])
 
 
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_the_owner_of_the_arrays_refuses_writes_that_would_overrun_them(backend_name):
+    """Each backend's owner (the compiled ``NodeArrays`` or the NumPy one) checks what its Python interface is given."""
+    agent = _growing_agent(backend_name, 3)
+    nodes = agent.art.nodes
+    rows = [np.zeros(2), np.array([1.0]), np.array([0.5, 0.5])]
+    with pytest.raises((ParameterError, ValueError), match="channel|shape"):
+        nodes.commit(rows[:2])
+    with pytest.raises((ParameterError, ValueError), match="shape"):
+        nodes.learn(0, [np.zeros(5), rows[1], rows[2]])
+    with pytest.raises(ParameterError, match="wins has 2 counts, expected 3"):
+        nodes.set_wins([1, 2])
+    with pytest.raises(ParameterError, match="weights"):
+        nodes.replace([np.ones((2, 2)), np.ones((3, 1)), np.ones((2, 2))])
+    assert agent.n_nodes == 3 and nodes.capacity == 64
+    for view in (nodes.weights(0), nodes.norms(0), nodes.inverses(0), nodes.wins(), nodes.marks()):
+        assert not view.flags.writeable  # every read is a read-only view: the owner alone writes
+
+
 @pytest.mark.skipif(backend() != "compiled", reason="the compiled kernel is not built")
-def test_the_kernel_refuses_arrays_it_would_overrun():
-    agent = _growing_agent("compiled", 3)
-    weights, norms, inverses = (list(a) for a in agent.art.storage()[:3])
-    wins, held = agent.art.storage()[3:]
-    kernel = agent._backend
-    with pytest.raises(ValueError, match="n=64"):
-        kernel.bind(weights, norms, inverses, wins, held, 64)  # more nodes than rows
-    short = [w[:2].copy() for w in weights]
-    with pytest.raises(ValueError, match="shape"):
-        kernel.bind(short, norms, inverses, wins, held, 1)
-    with pytest.raises(ValueError, match="float64"):
-        kernel.bind([weights[0].astype(np.float32), *weights[1:]], norms, inverses, wins, held, 3)
-    with pytest.raises(ValueError, match="C-contiguous"):
-        kernel.bind([np.asfortranarray(np.ones((64, 4)))[:, :2], *weights[1:]], norms, inverses, wins, held, 3)
-    with pytest.raises(ValueError, match="int64"):
-        kernel.bind(weights, norms, inverses, wins[:10].copy(), held, 3)
-    with pytest.raises(ValueError, match="uint8"):
-        kernel.bind(weights, norms, inverses, wins, held.astype(bool), 3)
-    # a kernel bound to full arrays makes room before it learns rather than write a row past their end
-    full = agent.art.capacity - 1
-    kernel.bind(weights, norms, inverses, wins, held, full)
-    agent.learn(np.array([0.5]), 0, 0.0, np.array([0.5]), True)
-    assert agent.art.capacity == 128 and kernel.capacity == 128
+def test_the_compiled_owner_refuses_nodes_and_channels_it_does_not_hold():
+    nodes = _growing_agent("compiled", 3).art.nodes
+    rows = [np.zeros(2), np.array([1.0]), np.array([0.5, 0.5])]
+    with pytest.raises(ParameterError, match="node 3 is not committed"):
+        nodes.learn(3, rows)
+    with pytest.raises(ParameterError, match="node -1 is not committed"):
+        nodes.count_win(-1)
+    with pytest.raises(ParameterError, match="channel 3 does not exist"):
+        nodes.weights(3)
+    with pytest.raises(ValueError, match=r"expected a writable C-contiguous float64 array of shape \(2,\)"):
+        nodes.assign(0, 0, np.zeros(3))
+
+
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_an_agent_at_full_capacity_makes_room_before_it_commits(backend_name):
+    agent = _growing_agent(backend_name, 63)
+    assert agent.art.capacity == 64
+    agent.learn(np.array([0.5]), 0, 0.0, np.array([0.5]), True)  # a commit writes row 64: the arrays grow first
+    assert agent.n_nodes == 64 and agent.art.capacity == 128
+    np.testing.assert_array_equal(agent.art.weights(0)[63], [0.5, 0.5])
+    np.testing.assert_array_equal(agent.art.weights(0)[64], [1.0, 1.0])
 
 
 @pytest.mark.parametrize("backend_name", BACKENDS)

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from falcon_core import BPQLearner, TDFalcon, backend
-from falcon_core.backends import _kernel
+from falcon_core.backends import _falcon_kernel
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
 
 pytestmark = pytest.mark.skipif(
-    _kernel is None and os.environ.get("FALCON_REQUIRE_KERNEL") != "1",
+    _falcon_kernel is None and os.environ.get("FALCON_REQUIRE_KERNEL") != "1",
     reason="the compiled kernel is not built",
 )
 
@@ -56,9 +56,8 @@ LOCKSTEP = {
 SWITCHES = {
     "verify-reset": dict(preset="robust", verify_margin=0.25),
     "unbounded-no-lookup-vigilance": dict(preset="robust", bound="none", lookup_vigilance=False),
-    "perfect-mismatch-absorbing": dict(preset="paper", perfect_mismatch=True, bound="none", terminal="absorbing"),
+    "unbounded-absorbing": dict(preset="paper", bound="none", terminal="absorbing"),
     "slow-learning-ae": dict(preset="reference", selection="enumerate", beta=(0.5, 1.0, 0.5), lookup_vigilance=True),
-    "sarsa-free": dict(preset="paper", td_rule="sarsa"),
     "bound-both": dict(preset="robust", bound="both"),
     "lookup-containment-verification": dict(preset="robust", lookup_containment=True, verify_margin=0.25),
     "lookup-containment-ae-free": dict(preset="noisy", lookup_containment=True),
@@ -110,34 +109,11 @@ def test_backends_make_the_same_decisions_over_300_minefield_trials(name):
 
 @pytest.mark.parametrize("name", list(SWITCHES), ids=list(SWITCHES))
 def test_backends_agree_on_every_switch(name):
-    """Switches no preset uses run the same in both backends (SARSA with the next action given)."""
+    """Switches no preset uses run the same in both backends."""
     compiled, env_c = make(SWITCHES[name], "compiled")
     reference, env_n = make(SWITCHES[name], "numpy")
-    if SWITCHES[name].get("td_rule") == "sarsa":
-        results = [sarsa_play(agent, env) for agent, env in ((compiled, env_c), (reference, env_n))]
-        assert results[0] == results[1]
-    else:
-        assert play(compiled, env_c, 120, seed=7) == play(reference, env_n, 120, seed=7)
+    assert play(compiled, env_c, 120, seed=7) == play(reference, env_n, 120, seed=7)
     assert_same_networks(compiled, reference)
-
-
-def sarsa_play(agent: TDFalcon, env, trials: int = 80) -> list:
-    record = []
-    obs, info = env.reset(seed=11)
-    for trial in range(trials):
-        if trial:
-            obs, info = env.reset()
-        action = agent.act(obs, info["action_mask"])
-        while True:
-            nxt, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            next_action = None if done else agent.act(nxt, info["action_mask"])
-            record.append((action, agent.learn(obs, action, reward, nxt, done, next_action=next_action)))
-            if done:
-                break
-            obs, action = nxt, next_action
-        agent.exploration.step()
-    return record
 
 
 @pytest.mark.parametrize("backend_name", ["compiled", "numpy"])
@@ -198,7 +174,7 @@ def test_kernel_overlaps_equal_numpys_sums_to_rounding():
         weights[rng.random(weights.shape) < 0.3] = 1.0 / 3.0
         x = rng.random(dim)
         expected = np.minimum(weights, x).sum(axis=1)
-        np.testing.assert_allclose(_kernel.overlaps(x, weights), expected, rtol=4 * dim * 2.0**-53, atol=0)
+        np.testing.assert_allclose(_falcon_kernel.overlaps(x, weights), expected, rtol=4 * dim * 2.0**-53, atol=0)
 
 
 def test_bp_backends_agree_within_rounding():
@@ -244,7 +220,7 @@ def test_without_the_extension_auto_falls_back_to_numpy_with_one_warning():
         import sys, warnings
         class NoKernel:
             def find_spec(self, name, path=None, target=None):
-                if name == "falcon_core._kernel":
+                if name.startswith("falcon_core._") and name.endswith("_kernel"):
                     raise ImportError("simulated: extension not built")
         sys.meta_path.insert(0, NoKernel())
         import numpy as np

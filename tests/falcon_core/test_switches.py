@@ -207,3 +207,23 @@ def test_a_continuous_lookup_through_containing_boxes_skips_a_box_that_misses_th
         w3 = np.array([[0.9, 0.1], [0.3, 0.7], [1.0, 1.0]])
         agent.art.set_weights([w1, w2, w3])
         assert agent.q_value([0.5], [0.5]) == pytest.approx(q)
+
+
+@pytest.mark.parametrize(("name", "kept", "other"), [("td_rule", "q", "sarsa"), ("perfect_mismatch", False, True)])
+def test_an_agent_saved_with_a_switch_retired_in_0_4_loads_only_with_the_value_it_now_has(tmp_path, name, kept, other):
+    """Version 0.3 saved ``td_rule`` and ``perfect_mismatch`` with every agent: its files load, unless they used the
+    value that is gone, which is refused in one line naming the version to install."""
+    from falcon_core.io import AgentFileError, load_archive, save_archive
+
+    agent = TDFalcon(3, n_actions=2, seed=4)
+    state = np.array([0.2, 0.5, 0.9])
+    agent.learn(state, agent.act(state), 1.0, state, True)
+    agent.save(tmp_path / "now.npz")
+    header, arrays = load_archive(tmp_path / "now.npz")
+    for value, file in ((kept, "kept.npz"), (other, "other.npz")):
+        old = {**header, "parameters": {**header["parameters"], name: value}}
+        save_archive(tmp_path / file, {k: v for k, v in old.items() if not k.startswith("format")}, arrays)
+    loaded = TDFalcon.load(tmp_path / "kept.npz")
+    assert loaded.n_nodes == 1 and loaded.act(state, explore=False) == agent.act(state, explore=False)
+    with pytest.raises(AgentFileError, match=rf"{name}={other!r}: .*version 0.4 removed.*install version 0.3"):
+        TDFalcon.load(tmp_path / "other.npz")

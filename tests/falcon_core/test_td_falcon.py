@@ -73,13 +73,13 @@ def test_exactly_one_of_n_actions_and_action_dim():
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(st.tuples(st.floats(0.0, 1.0), st.booleans(), st.integers(0, 2)), min_size=1, max_size=40),
-    st.sampled_from(["q", "sarsa"]),
+    st.sampled_from(["upper", "both", "none"]),
 )
-def test_bounded_q_stays_in_unit_interval(transitions, rule):
-    agent = TDFalcon(2, n_actions=3, seed=0, td_rule=rule)
+def test_bounded_q_stays_in_unit_interval(transitions, bound):
+    agent = TDFalcon(2, n_actions=3, seed=0, bound=bound)
     for i, (reward, done, action) in enumerate(transitions):
         s = np.array([i % 3 / 2.0, 0.5])
-        q = agent.learn(s, action, reward, s[::-1], done, next_action=0)
+        q = agent.learn(s, action, reward, s[::-1], done)
         assert 0.0 <= q <= 1.0
         assert 0.0 <= agent.q_value(s, action) <= 1.0
     w3 = agent.art.weights(2)
@@ -227,12 +227,6 @@ def test_mask_is_respected_when_exploring_and_exploiting():
     assert {int(greedy.act([0.5, 0.5], mask, explore=False)) for _ in range(50)} <= {1, 3}
 
 
-def test_sarsa_needs_the_next_action():
-    agent = TDFalcon(2, n_actions=2, td_rule="sarsa")
-    with pytest.raises(ParameterError, match="next_action"):
-        agent.learn([0.1, 0.2], 0, 0.0, [0.2, 0.1], False)
-
-
 def test_terminal_convention_lifts_q_on_success():
     """With max Q(s') = reward at the end, a success from Q 0.5 targets 0.85, not 0.625."""
     agent = TDFalcon(2, n_actions=2, preset="paper", complement_state="all")
@@ -271,8 +265,7 @@ def test_paper_preset_is_exactly_spec_section_2():
     assert (p.epsilon_start, p.epsilon_decay, p.epsilon_floor) == (0.5, 0.0005, 0.005)
     assert p.complement_state == "all"  # the caller names the entries: on the minefield, the five sonar readings
     assert p.verify_margin is None and p.containment is None and p.q_window is None
-    assert not p.perfect_mismatch
-    assert p.td_rule == "q" and p.bound == "upper" and p.terminal == "bootstrap"
+    assert p.bound == "upper" and p.terminal == "bootstrap"
     assert p.learn_reward_choice and p.lookup_vigilance
     assert TDFalcon(13, n_actions=5, preset="paper", complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
 

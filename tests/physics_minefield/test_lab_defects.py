@@ -20,14 +20,7 @@ from physics_minefield.lab.executors import Execution
 from physics_minefield.lab.experiments import run_experiment
 from physics_minefield.lab.recording import play_episode, snapshot
 from physics_minefield.lab.results import FolderLock
-from physics_minefield.lab.trials import run_trials
 from render.scene import Ray, Scene, interpolate
-
-
-def test_sarsa_runs_through_the_trial_loop():
-    config = ExperimentConfig(agent="da", trials=40, env=EnvConfig(size=8, n_mines=3), params={"td_rule": "sarsa"})
-    records, agent = run_trials(config, 0)
-    assert len(records) == 40 and agent.n_nodes > 0
 
 
 @pytest.mark.parametrize("agent", ["bp", "ae"])
