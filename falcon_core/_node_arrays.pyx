@@ -145,6 +145,13 @@ cdef class NodeArrays:
         """1 / (alpha_k + |w_j^k|) of every node (read-only)."""
         return _read_only(self.arrays[3 * self._channel(k) + 2][: self.n + 1])
 
+    def node(self, int k, int j):
+        """Node ``j``'s channel-``k`` row (read-only), its norm and its inverse denominator."""
+        if not 0 <= j <= self.n:
+            raise ParameterError(f"node {j} does not exist: expected 0 to {self.n}")
+        k = self._channel(k)
+        return _read_only(self.arrays[3 * k][j]), self.norm[k][j], self.inv[k][j]
+
     def wins(self):
         """How many decisions each committed node has won (read-only)."""
         return _read_only(self.arrays[3 * self.channels][: self.n])

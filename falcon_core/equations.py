@@ -54,13 +54,14 @@ def first_resonant(choice: np.ndarray, state_match: np.ndarray, other_ok: np.nda
     return int(order[int(np.argmax(passed))])
 
 
-def learned_row(row: np.ndarray, x: np.ndarray, beta: float) -> np.ndarray:
-    """A committed node's weights after learning the coded input ``x`` (eq 4): (1 - beta) w + beta (x ^ w)."""
+def learned_row(row: np.ndarray, x: np.ndarray, beta: float, out: np.ndarray | None = None) -> np.ndarray:
+    """A committed node's weights after learning the coded input ``x`` (eq 4): (1 - beta) w + beta (x ^ w), written
+    to ``out`` when given (which may be ``row`` itself)."""
+    out = np.empty_like(row) if out is None else out
     if beta == 1.0:
-        return np.minimum(row, x)
-    if beta == 0.0:
-        return row
-    return (1.0 - beta) * row + beta * np.minimum(row, x)
+        return np.minimum(row, x, out=out)
+    out[:] = row if beta == 0.0 else (1.0 - beta) * row + beta * np.minimum(row, x)
+    return out
 
 
 def td_update(q: float, td: float, rate: float, bound: str) -> float:

@@ -272,7 +272,7 @@ class FusionART:
         for k, cache in enumerate(self._cache):
             if cache.capacity != self.nodes.capacity:  # grown with the arrays, the cached activations still valid
                 cache.grow(self.nodes.capacity)
-            cache.patch(j, self.nodes.weights(k)[j], self.nodes.norms(k)[j], self.nodes.inverses(k)[j], uncommitted)
+            cache.patch(j, *self.nodes.node(k, j), uncommitted)
             cache.version = self.nodes.version
 
 

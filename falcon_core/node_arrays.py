@@ -55,6 +55,10 @@ class NodeArrays:
         """1 / (alpha_k + |w_j^k|) of every node (read-only)."""
         return _read_only(self._inv[k][: self.n + 1])
 
+    def node(self, k: int, j: int) -> tuple[np.ndarray, float, float]:
+        """Node ``j``'s channel-``k`` row (read-only), its norm and its inverse denominator."""
+        return _read_only(self._w[k][j]), float(self._norm[k][j]), float(self._inv[k][j])
+
     def wins(self) -> np.ndarray:
         """How many decisions each committed node has won (read-only)."""
         return _read_only(self._wins[: self.n])
@@ -82,7 +86,7 @@ class NodeArrays:
         """Committed node ``j`` learns the coded inputs (eq 4, each channel at its own rate)."""
         self._check(inputs, j)
         for k, x in enumerate(inputs):
-            self._w[k][j] = learned_row(self._w[k][j], x, self.betas[k])
+            learned_row(self._w[k][j], x, self.betas[k], out=self._w[k][j])
         self._refresh(j)
         self.version += 1
 
@@ -154,7 +158,7 @@ class NodeArrays:
 
     def _check(self, inputs: Sequence[np.ndarray], node: int | None = None) -> None:
         """Refuse inputs that are not one coded row a channel, or a node that is not committed."""
-        if len(inputs) != len(self.dims) or any(np.shape(x) != (d,) for x, d in zip(inputs, self.dims)):
+        if len(inputs) != len(self.dims) or any(getattr(x, "shape", None) != (d,) for x, d in zip(inputs, self.dims)):
             shapes = [np.shape(x) for x in inputs]
             raise ParameterError(f"inputs of shapes {shapes} are not one row a channel of widths {self.dims}")
         if node is not None and not 0 <= node < self.n:
