@@ -259,9 +259,9 @@ class FusionART:
     def _current(self, k: int) -> ActivationCache:
         """Channel k's activation cache, emptied when the arrays changed other than through ``_patch``."""
         cache = self._cache[k]
-        if cache.capacity != self.nodes.capacity:
-            cache.grow(self.nodes.capacity)
-        if cache.version != self.nodes.version:
+        if cache.version != self.nodes.version:  # growth, too, moves the version
+            if cache.capacity != self.nodes.capacity:
+                cache.grow(self.nodes.capacity)
             cache.clear()
             cache.version = self.nodes.version
         return cache
