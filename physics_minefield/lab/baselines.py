@@ -61,36 +61,41 @@ class TimedEnv(gym.Wrapper):
         return self.env.unwrapped.action_masks()
 
 
-def _episode_recorder(episodes: int, run: int, timed: TimedEnv, parameters: int) -> object:
+def _episode_recorder(episodes: int, run: int, timed: list[TimedEnv], parameters: int) -> object:
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EpisodeRecorder(BaseCallback):
-        """One trial record per finished episode; stops the library's training loop at the episode budget."""
+        """One trial record per finished episode, in the order they finish; stops the library's training loop at
+        the episode budget. With several environments stepped together, an episode's wall time is its share of
+        the steps they took side by side (the elapsed time over the number of environments)."""
 
         def __init__(self) -> None:
             super().__init__()
             self.records: list[dict] = []
-            self._start = time.perf_counter_ns()
-            self._env_ns = 0
-            self._return, self._steps = 0.0, 0
+            now, count = time.perf_counter_ns(), len(timed)
+            self._start, self._env_ns = [now] * count, [0] * count
+            self._return, self._steps = [0.0] * count, [0] * count
 
         def _on_step(self) -> bool:
-            for done, info, reward in zip(self.locals["dones"], self.locals["infos"], self.locals["rewards"]):
-                self._return += float(reward)
-                self._steps += 1
+            items = zip(self.locals["dones"], self.locals["infos"], self.locals["rewards"])
+            for i, (done, info, reward) in enumerate(items):
+                self._return[i] += float(reward)
+                self._steps[i] += 1
                 if not done:
                     continue
                 now = time.perf_counter_ns()
-                cycle_ns = now - self._start
-                env_ns = timed.env_ns - self._env_ns
-                self._start, self._env_ns = now, timed.env_ns
+                cycle_ns = (now - self._start[i]) // len(timed)
+                env_ns = timed[i].env_ns - self._env_ns[i]
+                self._start[i], self._env_ns[i] = now, timed[i].env_ns
                 epsilon = float(getattr(self.model, "exploration_rate", 0.0))
                 cut = bool(info.get("TimeLimit.truncated", False))
                 ended = outcome(info, not cut, cut)
-                episode = Episode(info, ended, self._return, cycle_ns - env_ns, cycle_ns, self._steps, 0)
-                self._return, self._steps = 0.0, 0
+                episode = Episode(info, ended, self._return[i], cycle_ns - env_ns, cycle_ns, self._steps[i], 0)
+                self._return[i], self._steps[i] = 0.0, 0
                 self.records.append(trial_record(run, len(self.records) + 1, episode, parameters, epsilon))
-            return len(self.records) < episodes
+                if len(self.records) >= episodes:
+                    return False
+            return True
 
     return EpisodeRecorder()
 
@@ -155,21 +160,30 @@ class PolicyAgent:
 
 def train_deep(config: ExperimentConfig, run: int, env_seed: int) -> tuple[list[dict], PolicyAgent]:
     """Train PPO, DQN, MaskablePPO or RecurrentPPO (PPO with an LSTM policy; default settings) for
-    ``config.trials`` episodes; the records and the policy."""
+    ``config.trials`` episodes; the records and the policy.
+
+    ``n_envs`` (``--param n_envs=N``, default 1) steps that many copies of the environment together
+    (Stable-Baselines3's vectorised environments, seeded ``env_seed``, ``env_seed + 1``, ...): the
+    episode budget is the same, the policy's forward pass is batched, and each rollout holds N
+    times the library's steps.
+    """
     require_baselines()
     from sb3_contrib import MaskablePPO, RecurrentPPO
     from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     algorithm = {"ppo": PPO, "dqn": DQN, "maskable-ppo": MaskablePPO, "recurrent-ppo": RecurrentPPO}[config.agent]
     policy = "MlpLstmPolicy" if config.agent == "recurrent-ppo" else "MlpPolicy"
-    timed = TimedEnv(make_env(config))
-    model = algorithm(policy, timed, seed=env_seed, verbose=0, device="cpu")
+    count = int(config.resolved.get("n_envs", 1))
+    timed = [TimedEnv(make_env(config)) for _ in range(count)]
+    env = timed[0] if count == 1 else DummyVecEnv([lambda e=e: e for e in timed])
+    model = algorithm(policy, env, seed=env_seed, verbose=0, device="cpu")
     model.set_logger(Logger(None, []))  # no log folder: the library's default makes one in the temp folder per run
-    width = int(timed.observation_space.shape[0])
+    width = int(timed[0].observation_space.shape[0])
     agent = PolicyAgent(model, config.agent == "maskable-ppo", width, recurrent=config.agent == "recurrent-ppo")
     recorder = _episode_recorder(config.trials, run, timed, agent.n_nodes)
-    model.learn(total_timesteps=config.trials * horizon(timed), callback=recorder)
+    model.learn(total_timesteps=config.trials * horizon(timed[0]), callback=recorder)
     return recorder.records, agent
 
 

@@ -347,10 +347,16 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     implies on this task: the five sonar readings complement-coded, the bearing not.
     """
     values = dict(params)
+    if agent in DEEP_BASELINES and set(values) <= {"n_envs"}:
+        if values:  # only when given: the runs of earlier versions keep their recorded configuration
+            check_int("n_envs", values["n_envs"], 1, 64)
+        return values
     if agent in BASELINES:
         if values:
+            allowed = "the deep baselines take only n_envs" if agent in DEEP_BASELINES else "the rule takes none"
             raise ParameterError(
-                f"params={values!r} is not allowed for agent={agent!r}: the baselines run with their default settings"
+                f"params={values!r} is not allowed for agent={agent!r}: the baselines run with their library's "
+                f"default settings ({allowed})"
             )
         return {}
     if agent == "bp":

@@ -160,3 +160,35 @@ def test_recurrent_ppo_carries_its_memory_within_an_episode_and_starts_each_epis
     starts = [i for i, (_, start) in enumerate(seen) if start]
     assert len(starts) == 2 and starts[0] == 0  # one fresh start per episode
     assert all(empty for empty, start in seen if start) and not any(empty for empty, start in seen if not start)
+
+
+@pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
+def test_a_deep_baseline_on_a_vector_of_environments_keeps_its_episode_budget_and_is_reproducible():
+    """``n_envs=3``: three seeded copies step together; exactly the budget's episodes are recorded, each with its
+    own return and steps, and the same seed gives the same records."""
+    from physics_minefield.lab.baselines import train_deep
+
+    env = EnvConfig(size=6, n_mines=2, max_steps=12)
+    config = ExperimentConfig(agent="ppo", trials=20, evaluation_episodes=0, env=env, params={"n_envs": 3})
+    records, _ = train_deep(config, 0, 7)
+    again, _ = train_deep(config, 0, 7)
+    assert [r["trial"] for r in records] == list(range(1, 21))
+    assert [(r["outcome"], r["steps"]) for r in records] == [(r["outcome"], r["steps"]) for r in again]
+    assert all(1 <= r["steps"] <= 12 for r in records)
+    single, _ = train_deep(ExperimentConfig(agent="ppo", trials=20, evaluation_episodes=0, env=env), 0, 7)
+    assert [r["steps"] for r in single] != [r["steps"] for r in records]  # three fields at once, not one
+
+
+@pytest.mark.parametrize(
+    ("agent", "params", "words"),
+    [
+        ("ppo", {"n_envs": 0}, "n_envs=0"),
+        ("ppo", {"n_envs": 2, "learning_rate": 0.1}, "the deep baselines take only n_envs"),
+        ("scripted", {"n_envs": 2}, "the rule takes none"),
+    ],
+)
+def test_the_baselines_take_only_the_number_of_environments(agent, params, words):
+    from falcon_core import ParameterError
+
+    with pytest.raises(ParameterError, match=words):
+        ExperimentConfig(agent=agent, params=params)
