@@ -25,6 +25,7 @@ from physics_minefield.continuous import CONTROLLERS
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
 DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo", "recurrent-ppo")  # Stable-Baselines3's and sb3-contrib's
 BASELINES = (*DEEP_BASELINES, "scripted")  # the deep-RL baselines and a rule
+DEEP_PARAMETERS = {"n_envs": "int"}  # what the deep baselines take beside their library's defaults, and its type
 MINEFIELD_SONAR = (0, 1, 2, 3, 4)  # the sonar readings in both environments' observations
 #: what the lab adds to a preset on this task: the paper's state complement-codes the sonar only
 TASK_VALUES = {"paper": {"complement_state": MINEFIELD_SONAR}, "reference": {"complement_state": MINEFIELD_SONAR}}
@@ -347,7 +348,7 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     implies on this task: the five sonar readings complement-coded, the bearing not.
     """
     values = dict(params)
-    if agent in DEEP_BASELINES and set(values) <= {"n_envs"}:
+    if agent in DEEP_BASELINES and set(values) <= set(DEEP_PARAMETERS):
         if values:  # only when given: the runs of earlier versions keep their recorded configuration
             check_int("n_envs", values["n_envs"], 1, 64)
         return values

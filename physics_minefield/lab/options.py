@@ -11,7 +11,7 @@ from typing import Any
 
 from falcon_core import BPParameters, FalconParameters
 from falcon_core.presets import PRESETS
-from physics_minefield.lab.config import AGENTS, BASELINES, EXPERIMENT_DEFAULTS, EnvConfig
+from physics_minefield.lab.config import AGENTS, BASELINES, DEEP_PARAMETERS, EXPERIMENT_DEFAULTS, EnvConfig
 from render.scene import frame_size_problem
 
 
@@ -100,8 +100,11 @@ def groups(text: str) -> tuple[int, ...]:
     return tuple(values)
 
 
-#: every agent parameter --param may set, with the type its field is annotated with
-PARAM_TYPES = {f.name: str(f.type) for cls in (BPParameters, FalconParameters) for f in dataclasses.fields(cls)}
+#: every agent parameter --param may set, with the type its field is annotated with (and the deep baselines' one)
+PARAM_TYPES = {
+    **{f.name: str(f.type) for cls in (BPParameters, FalconParameters) for f in dataclasses.fields(cls)},
+    **DEEP_PARAMETERS,
+}
 
 
 def param(text: str) -> tuple[str, object]:
