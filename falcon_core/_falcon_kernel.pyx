@@ -18,7 +18,7 @@ from falcon_core.parameters import BOUNDS, TERMINALS
 
 cimport numpy as cnp
 from cpython.pycapsule cimport PyCapsule_GetPointer
-from libc.math cimport INFINITY
+from libc.math cimport INFINITY, NAN
 from libc.string cimport memcmp, memcpy
 from numpy.random cimport bitgen_t
 
@@ -624,9 +624,7 @@ cdef class Kernel(_Lookups):
             return self.act_continuous(rng, explore, epsilon)
         if not load_mask(mask, self.mask2, self.n_actions):
             return None
-        self.last_node = -1
-        self.last_q = float("nan")
-        self.last_explored = False
+        self.forget_decision()
         if self.explores(explore, epsilon):
             j = self.held_winner(True)
             if j < 0:
@@ -657,6 +655,11 @@ cdef class Kernel(_Lookups):
             self.last_q = self.s.initial_q
             return self.random_valid(rng)
         return self.read_out(j, rng)
+
+    cdef void forget_decision(self) noexcept:
+        self.last_node = -1
+        self.last_q = NAN
+        self.last_explored = False
 
     cdef object read_out(self, int j, object rng):
         """Committed node j's action: its best valid one (ties at random)."""
@@ -698,9 +701,7 @@ cdef class Kernel(_Lookups):
         cdef cnp.ndarray out
         cdef double* o
         cdef double* row
-        self.last_node = -1
-        self.last_q = float("nan")
-        self.last_explored = False
+        self.forget_decision()
         if self.explores(explore, epsilon):
             j = self.held_winner(False)
             if j < 0:

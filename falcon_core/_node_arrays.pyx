@@ -10,6 +10,7 @@ writes nothing itself. Norms are summed left to right.
 import numpy as np
 
 from falcon_core.errors import ParameterError
+from falcon_core.node_arrays import checked_network
 
 cimport numpy as cnp
 from libc.string cimport memcpy
@@ -203,16 +204,7 @@ cdef class NodeArrays:
         """The whole network becomes ``weights`` (one array a channel, the uncommitted row last), its win counts
         ``wins`` (zeros when not given); no node is marked."""
         cdef int k, j, n
-        rows = {w.shape[0] for w in weights}
-        if len(weights) != self.channels or len(rows) != 1:
-            raise ParameterError("weights must hold one array per channel, all with the same number of rows")
-        n = rows.pop() - 1
-        for k, w in enumerate(weights):
-            if w.ndim != 2 or w.shape[1] != self.dim[k]:
-                raise ParameterError(f"weights[{k}] has shape {w.shape}, expected (rows, {self.dim[k]})")
-        counts = np.zeros(n, dtype=np.int64) if wins is None else np.asarray(wins, dtype=np.int64)
-        if counts.shape != (n,):
-            raise ParameterError(f"wins has {counts.size} counts, expected {n}: one per committed node")
+        n, counts = checked_network(weights, wins, self.dims)
         self.c_reserve(n + 1)
         self.n = n
         self.arrays[3 * self.channels][:] = 0

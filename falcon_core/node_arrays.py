@@ -114,16 +114,7 @@ class NodeArrays:
     def replace(self, weights: Sequence[np.ndarray], wins: Sequence[int] | None = None) -> None:
         """The whole network becomes ``weights`` (one array a channel, the uncommitted row last), its win counts
         ``wins`` (zeros when not given); no node is marked."""
-        rows = {w.shape[0] for w in weights}
-        if len(weights) != len(self.dims) or len(rows) != 1:
-            raise ParameterError("weights must hold one array per channel, all with the same number of rows")
-        n = rows.pop() - 1
-        for k, (w, dim) in enumerate(zip(weights, self.dims)):
-            if w.ndim != 2 or w.shape[1] != dim:
-                raise ParameterError(f"weights[{k}] has shape {w.shape}, expected (rows, {dim})")
-        counts = np.zeros(n, dtype=np.int64) if wins is None else np.asarray(wins, dtype=np.int64)
-        if counts.shape != (n,):
-            raise ParameterError(f"wins has {counts.size} counts, expected {n}: one per committed node")
+        n, counts = checked_network(weights, wins, self.dims)
         self.reserve(n + 1)
         self.n = n
         self._wins[:] = 0
@@ -170,6 +161,24 @@ class NodeArrays:
             norm = float(self._w[k][j].sum())
             self._norm[k][j] = norm
             self._inv[k][j] = 1.0 / (alpha + norm)
+
+
+def checked_network(
+    weights: Sequence[np.ndarray], wins: Sequence[int] | None, dims: Sequence[int]
+) -> tuple[int, np.ndarray]:
+    """The committed nodes of a whole network given to ``replace`` (one array a channel of widths ``dims``, the
+    uncommitted row last) and its win counts (zeros when not given); a one-line error for any other shape."""
+    rows = {w.shape[0] for w in weights}
+    if len(weights) != len(dims) or len(rows) != 1:
+        raise ParameterError("weights must hold one array per channel, all with the same number of rows")
+    n = rows.pop() - 1
+    for k, (w, dim) in enumerate(zip(weights, dims)):
+        if w.ndim != 2 or w.shape[1] != dim:
+            raise ParameterError(f"weights[{k}] has shape {w.shape}, expected (rows, {dim})")
+    counts = np.zeros(n, dtype=np.int64) if wins is None else np.asarray(wins, dtype=np.int64)
+    if counts.shape != (n,):
+        raise ParameterError(f"wins has {counts.size} counts, expected {n}: one per committed node")
+    return n, counts
 
 
 def _read_only(view: np.ndarray) -> np.ndarray:
