@@ -43,7 +43,8 @@ class TDFalcon(DiscreteAgent):
     when it is built, else NumPy with a warning), "compiled" or "numpy"; both make the same
     decisions. ``enumeration`` (AE with the compiled backend) is "shared" (the state's share
     of the choice computed once for all actions) or "literal" (one full search per action, as
-    the original method is timed); both give the same results, at different cost.
+    the original method is timed: the benchmark's switch); both give the same results, at
+    different cost.
     """
 
     def __init__(
