@@ -102,11 +102,6 @@ class FusionART:
         return self.nodes.n
 
     @property
-    def version(self) -> int:
-        """Counts every change of the weights and every swap of the arrays."""
-        return self.nodes.version
-
-    @property
     def capacity(self) -> int:
         """Rows allocated per channel (committed nodes, the uncommitted node and free rows)."""
         return self.nodes.capacity

@@ -1,8 +1,8 @@
 """The one episode loop of the lab (the paper's Table 1): sense, act, step, learn, until the episode ends.
 
 Training, greedy evaluation, the scripted rule and recording all play episodes through
-``play``: it calls the agent and the environment in one order (with SARSA the next action is
-chosen before learning, since its Q is the target), and times the agent and the whole step.
+``play``: it calls the agent and the environment in one order (act, step, learn), and times the
+agent and the whole step.
 """
 
 from __future__ import annotations
