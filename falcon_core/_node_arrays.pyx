@@ -184,8 +184,10 @@ cdef class NodeArrays:
 
     def mark(self, object nodes, int value):
         """Mark committed ``nodes`` with ``value`` (0, ``HELD`` or ``RELEASED``)."""
-        for j in np.asarray(nodes, dtype=np.int64).ravel():
+        nodes = np.asarray(nodes, dtype=np.int64).ravel()
+        for j in nodes:  # every node checked before any is marked
             self._node(j)
+        for j in nodes:
             self.c_mark(j, value)
 
     def count_win(self, int j):

@@ -92,16 +92,21 @@ class NodeArrays:
 
     def assign(self, k: int, j: int, row: np.ndarray) -> None:
         """Committed node ``j``'s channel-``k`` weights become ``row`` (a learning rule of the caller's)."""
+        self._committed(j)
         self._w[k][j] = row
         self._refresh(j)
         self.version += 1
 
     def mark(self, nodes: Sequence[int], value: int) -> None:
         """Mark committed ``nodes`` with ``value`` (0, ``HELD`` or ``RELEASED``)."""
-        self._marks[np.asarray(nodes, dtype=np.int64)] = value
+        nodes = np.asarray(nodes, dtype=np.int64).ravel()
+        for j in nodes[(nodes < 0) | (nodes >= self.n)][:1]:
+            self._committed(int(j))
+        self._marks[nodes] = value
 
     def count_win(self, j: int) -> None:
         """Committed node ``j`` won a decision."""
+        self._committed(j)
         self._wins[j] += 1
 
     def set_wins(self, counts: Sequence[int]) -> None:
@@ -152,8 +157,13 @@ class NodeArrays:
         if len(inputs) != len(self.dims) or any(getattr(x, "shape", None) != (d,) for x, d in zip(inputs, self.dims)):
             shapes = [np.shape(x) for x in inputs]
             raise ParameterError(f"inputs of shapes {shapes} are not one row a channel of widths {self.dims}")
-        if node is not None and not 0 <= node < self.n:
-            raise ParameterError(f"node {node} is not committed: expected 0 to {self.n - 1}")
+        if node is not None:
+            self._committed(node)
+
+    def _committed(self, j: int) -> None:
+        """Refuse a node that is not committed (the compiled owner's words)."""
+        if not 0 <= j < self.n:
+            raise ParameterError(f"node {j} is not committed: expected 0 to {self.n - 1}")
 
     def _refresh(self, j: int) -> None:
         """Node j's norms and inverse denominators after its weights changed."""

@@ -153,3 +153,16 @@ def test_a_hand_built_agent_complement_codes_its_whole_state_under_every_preset(
             continue
         agent = TDFalcon(13, n_actions=5, selection=selection, preset=preset)
         assert agent.art.channels[0].field_dim == 26, preset
+
+
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_both_owners_refuse_a_node_that_is_not_committed(backend_name):
+    """The NumPy owner answers as the compiled one does, instead of writing into a free row."""
+    nodes = _growing_agent(backend_name, 3).art.nodes
+    with pytest.raises(ParameterError, match="node 3 is not committed"):
+        nodes.count_win(3)
+    with pytest.raises(ParameterError, match="node 5 is not committed"):
+        nodes.mark([0, 5], 1)
+    with pytest.raises(ParameterError, match="node -1 is not committed"):
+        nodes.assign(0, -1, np.zeros(2))
+    assert list(nodes.marks()) == [0, 0, 0] and list(nodes.wins()) == [0, 0, 0]
