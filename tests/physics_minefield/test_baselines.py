@@ -192,3 +192,12 @@ def test_the_baselines_take_only_the_number_of_environments(agent, params, words
 
     with pytest.raises(ParameterError, match=words):
         ExperimentConfig(agent=agent, params=params)
+
+
+@pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
+def test_the_number_of_environments_reaches_a_deep_baseline_from_the_command_line_and_is_recorded(tmp_path):
+    out = tmp_path / "ppo"
+    args = ["train", "--agent", "ppo", "--param", "n_envs=2", "--trials", "4", "--size", "6", "--mines", "2"]
+    assert main([*args, "--evaluation-episodes", "0", "--out", str(out), "--quiet"]) == 0
+    assert json.loads((out / "config.json").read_text())["config"]["params"] == {"n_envs": 2}
+    assert len((out / "trials.csv").read_text().splitlines()) == 1 + 4
