@@ -30,7 +30,6 @@ class ActivationCache:
         self.input_norms = np.zeros(slots)  # |x| of each cached input
         self.used = 0  # slots filled so far
         self.version = 0
-        self.capacity = capacity  # nodes the cache has room for
         self.overlap = np.zeros((slots, capacity))
         self.term = np.zeros((slots, capacity))
         self.match = np.zeros((slots, capacity))
@@ -76,9 +75,13 @@ class ActivationCache:
         self.match[:used, j] = 1.0 if uncommitted else match
         self.fit[:used, j] = fit
 
+    @property
+    def capacity(self) -> int:
+        """Nodes the cache has room for."""
+        return self.overlap.shape[1]
+
     def grow(self, capacity: int) -> None:
         """Make room for ``capacity`` nodes."""
-        self.capacity = capacity
         for name in ("overlap", "term", "match", "fit"):
             old = getattr(self, name)
             new = np.zeros((old.shape[0], capacity))
