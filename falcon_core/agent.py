@@ -8,6 +8,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from falcon_core.equations import argmax_random, random_valid
+from falcon_core.errors import check_int
 from falcon_core.exploration import EpsilonSchedule
 from falcon_core.inputs import check_mask
 
@@ -68,7 +69,7 @@ class DiscreteAgent:
     exploration: EpsilonSchedule
 
     def _init_agent(self, seed: int | None, start: float, decay: float, floor: float) -> None:
-        self.seed = seed
+        self.seed = None if seed is None else check_int("seed", seed, 0)  # NumPy's own error names no argument
         self.rng = np.random.default_rng(seed)
         self.exploration = EpsilonSchedule(start, decay, floor)
         self.context: dict = {}  # what the caller records beside the agent (JSON values), saved and loaded with it

@@ -67,7 +67,9 @@ class BPQLearner(DiscreteAgent):
         self.params = BPParameters(**parameters)  # type: ignore[arg-type]
         p = self.params
         inputs = self.state_dim + self.n_actions
-        check_memory("state_dim", self.state_dim, 8 * 4 * (inputs + 1) * p.hidden)  # weights, momentum, gradients
+        sizes = {"state_dim": self.state_dim, "n_actions": self.n_actions, "hidden": p.hidden}
+        largest = max(sizes, key=sizes.get)  # the size that makes the network too large is the one named
+        check_memory(largest, sizes[largest], 8 * 4 * (inputs + 1) * p.hidden)  # weights, momentum, gradients
         self._init_agent(seed, p.epsilon_start, p.epsilon_decay, p.epsilon_floor)
         r = p.init_range
         w1 = self.rng.uniform(-r, r, (inputs + 1, p.hidden))  # last row: bias

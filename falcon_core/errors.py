@@ -13,6 +13,17 @@ class ParameterError(ValueError):
     """A parameter or input outside what is allowed; the message names it, the range and the value."""
 
 
+class RewardRangeError(ParameterError):
+    """A reward outside the range the agent was told its world's rewards lie in (``reward_range``)."""
+
+    def __init__(self, message: str, reward: object = None, reward_range: tuple[float, float] = (0.0, 1.0)) -> None:
+        super().__init__(message)
+        self.reward, self.reward_range = reward, reward_range
+
+    def __reduce__(self) -> tuple:
+        return type(self), (str(self), self.reward, self.reward_range)
+
+
 def fail(name: str, value: object, allowed: str) -> ParameterError:
     """Build the error for parameter ``name``: what was received and what is allowed."""
     return ParameterError(f"{name}={value!r} is not allowed: expected {allowed}")

@@ -7,9 +7,11 @@ the others here, which converts them or names what is wrong.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from falcon_core.errors import ParameterError, check_unit_vector, fail
+from falcon_core.errors import ParameterError, RewardRangeError, check_unit_vector, fail
 
 
 def check_mask(mask: object, n_actions: int, name: str) -> np.ndarray:
@@ -33,8 +35,40 @@ def check_reward(reward: object) -> float:
     except (TypeError, ValueError):
         value = float("nan")
     if not 0.0 <= value <= 1.0:
-        raise fail("reward", reward, "a number in [0, 1] (TD-FALCON's Q values and rewards lie in [0, 1])")
+        raise RewardRangeError(
+            f"reward={reward!r} is not allowed: expected a number in [0, 1] (TD-FALCON's Q values and rewards lie "
+            "in [0, 1]); declare the range the world's rewards lie in with reward_range=(low, high)",
+            reward,
+        )
     return value
+
+
+def reward_map(
+    reward_range: tuple[float, float] | None, mapping: str, discount: float
+) -> Callable[[object], float] | None:
+    """The map of a world's reward into the [0, 1] the agent learns: ``(r - low) / (high - low)`` over the declared
+    ``reward_range``, times ``1 - discount`` under ``mapping="discounted"`` (a per-step reward then keeps the
+    discounted return in [0, 1]); None when rewards are learned as they come (no range, ``mapping="range"``)."""
+    if reward_range is None and mapping == "range":
+        return None
+    low, high = (0.0, 1.0) if reward_range is None else reward_range
+    scale = (1.0 - discount if mapping == "discounted" else 1.0) / (high - low)
+
+    def mapped(reward: object) -> float:
+        try:
+            value = float("nan") if isinstance(reward, (str, bytes, bool, np.bool_)) else float(reward)  # type: ignore
+        except (TypeError, ValueError):
+            value = float("nan")
+        if not low <= value <= high:
+            raise RewardRangeError(
+                f"reward={reward!r} is not allowed: expected a number in [{low:g}, {high:g}], the declared "
+                "reward_range",
+                reward,
+                (low, high),
+            )
+        return (value - low) * scale
+
+    return mapped
 
 
 def check_flag(name: str, value: object) -> bool:

@@ -130,12 +130,14 @@ def stored_array(
     low: float | None = None,
     high: float | None = None,
 ) -> np.ndarray:
-    """The array ``name`` of an archive, checked as the agent that saved it would have written it: its kind
-    ("f" real, "i" integer), its shape (None: any length) and its bounds; a damaged one raises AgentFileError."""
+    """The array ``name`` of an archive, checked as the agent that saved it would have written it: its kind ("f"
+    floating point, "i" integer), its shape (None: any length) and its bounds; a damaged one raises AgentFileError."""
     if name not in arrays:
         raise AgentFileError(f"the array {name!r} is missing")
     array = arrays[name]
-    kinds = "fiu" if kind == "f" else "iu"
+    if kind == "f" and array.dtype.kind in "biu":  # an agent writes real arrays as floats: these were rewritten
+        raise AgentFileError(f"the array {name!r} holds {array.dtype} values, expected floating-point ones")
+    kinds = "f" if kind == "f" else "iu"
     if array.dtype.kind not in kinds or array.ndim != len(shape):
         raise AgentFileError(f"the array {name!r} holds {array.dtype} values of {array.ndim} dimensions")
     if any(want is not None and got != want for got, want in zip(array.shape, shape)):

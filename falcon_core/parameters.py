@@ -7,13 +7,15 @@ the ``robust`` switches (see ``falcon_core.presets`` for the named sets and what
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
 from falcon_core.coding import index_tuple
-from falcon_core.errors import ParameterError, check_choice, check_int, check_range
+from falcon_core.errors import ParameterError, check_choice, check_int, check_range, fail
 
 TERMINALS = ("direct", "bootstrap", "absorbing")
+REWARD_MAPPINGS = ("range", "discounted")
 TIMEOUTS = ("terminal", "bootstrap")
 BOUNDS = ("upper", "both", "none")
 SWITCHES = ("learn_reward_choice", "lookup_vigilance", "lookup_containment")
@@ -28,6 +30,18 @@ RETIRED = {
     "td_rule": ("q", "0.4"),
     "perfect_mismatch": (False, "0.4"),
 }
+
+
+def reward_range_pair(name: str, value: object) -> tuple[float, float]:
+    """``value`` as (low, high): two finite numbers, low < high, or the error naming ``name``."""
+    allowed = "(low, high): two finite numbers with low < high, e.g. (-1, 0)"
+    try:
+        low, high = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise fail(name, value, allowed) from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise fail(name, value, allowed)
+    return low, high
 
 
 def _triple(name: str, value: object, low: float, high: float | None, low_open: bool = False) -> tuple:
@@ -53,6 +67,10 @@ class FalconParameters:
     learning_rate: float = 0.5  # TD learning rate alpha of the Q update, in [0, 1]
     discount: float = 0.9  # TD discount gamma, in [0, 1]
     initial_q: float = 0.5  # Q of a state-action pair nothing is known about, in [0, 1]
+    reward_range: tuple | None = None  # (low, high): the range the world's rewards lie in, low < high; each is
+    #   learned as (r - low) / (high - low) and one outside is refused; None: rewards lie in [0, 1] as they are
+    reward_mapping: str = "range"  # "range" (the map above) or "discounted" (that map times 1 - discount: a reward
+    #   given at every step, such as a survival task's, then keeps the discounted return, and Q, inside [0, 1])
     bound: str = "upper"  # the Q update: "upper" Q + a TD (1 - Q) (the paper's bounded rule), "both" (that for
     #   TD >= 0, Q + a TD Q for TD < 0: a high Q can fall), "none" Q + a TD; each clipped to [0, 1]
     timeout: str = "terminal"  # a truncated step (a time limit): "terminal" (learned as an end of the episode,
@@ -79,6 +97,9 @@ class FalconParameters:
     epsilon_start: float = 0.5  # first exploration rate, in [0, 1]
     epsilon_decay: float = 0.0005  # fall of the exploration rate per trial, >= 0
     epsilon_floor: float = 0.005  # lowest exploration rate, in [0, epsilon_start]
+    exploration_fraction: float | None = 0.33  # where the run's budget is known (the lab's trials, learn's
+    #   total_timesteps, plan_exploration): epsilon falls from epsilon_start to epsilon_floor over this fraction of
+    #   it, in (0, 1]; None: by epsilon_decay per trial whatever the budget (the paper's schedule)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -97,6 +118,9 @@ class FalconParameters:
                 f"epsilon_start={self.epsilon_start!r}"
             )
         check_choice("terminal", self.terminal, TERMINALS)
+        check_choice("reward_mapping", self.reward_mapping, REWARD_MAPPINGS)
+        if self.reward_range is not None:
+            set_(self, "reward_range", reward_range_pair("reward_range", self.reward_range))
         check_choice("timeout", self.timeout, TIMEOUTS)
         check_choice("bound", self.bound, BOUNDS)
         if self.explore_lattice is not None:
@@ -107,6 +131,9 @@ class FalconParameters:
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise ParameterError(f"{name}={value!r} is not allowed: expected True or False")
+        if self.exploration_fraction is not None:
+            fraction = check_range("exploration_fraction", self.exploration_fraction, 0.0, 1.0, low_open=True)
+            set_(self, "exploration_fraction", fraction)
         for name in ("verify_margin", "containment", "rule_hold"):
             if getattr(self, name) is not None:
                 set_(self, name, check_range(name, getattr(self, name), 0.0, 1.0))
@@ -130,7 +157,12 @@ class FalconParameters:
         unknown = sorted((set(overrides) | set(preset)) - known)
         if unknown:
             raise ParameterError(f"unknown parameter {unknown[0]!r}: expected one of {', '.join(sorted(known))}")
-        return cls(**{**preset, **overrides})
+        merged = {**preset, **overrides}
+        if overrides.get("containment", 0.0) is None and "lookup_containment" not in overrides:
+            merged.pop("lookup_containment", None)  # a preset's look-ups by containment follow it off
+        if "epsilon_decay" in overrides and "exploration_fraction" not in overrides:
+            merged["exploration_fraction"] = None  # a fall per trial given: the schedule is that
+        return cls(**merged)
 
     def to_dict(self) -> dict:
         """Plain JSON-ready values of every field."""
@@ -139,6 +171,16 @@ class FalconParameters:
             value = getattr(self, f.name)
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
+
+    def planned(self, budget: int) -> FalconParameters:
+        """These parameters with ``epsilon_decay`` fitted to a run of ``budget`` schedule steps (trials, or steps of
+        ``learn(total_timesteps)``): epsilon reaches its floor after ``exploration_fraction`` of them; unchanged
+        under the paper's per-trial schedule (``exploration_fraction=None``)."""
+        if self.exploration_fraction is None:
+            return self
+        check_int("budget", budget, 1)
+        decay = (self.epsilon_start - self.epsilon_floor) / (self.exploration_fraction * budget)
+        return dataclasses.replace(self, epsilon_decay=decay)
 
     def check_mode(self, selection: str, continuous: bool) -> None:
         """Refuse a switch that would have no effect in this mode (action enumeration, continuous actions)."""
@@ -161,6 +203,20 @@ class FalconParameters:
             )
         if self.lookup_containment and self.containment is None:
             raise ParameterError("lookup_containment=True is not allowed here: it needs containment set")
+
+
+#: every parameter's name, in the order of the fields
+PARAMETER_NAMES = tuple(f.name for f in dataclasses.fields(FalconParameters))
+
+
+class Preset:
+    """The default of a ``TDFalcon`` parameter that is not given: the preset's value (else the library's)."""
+
+    def __repr__(self) -> str:
+        return "<the preset's>"
+
+
+PRESET = Preset()
 
 
 def upgrade_parameters(saved: dict) -> dict:

@@ -29,7 +29,28 @@
   rules the hold does nothing, but the time-outs still bootstrap, which costs a fresh agent
   (97.1% late against 98.9% on group 0): use it with rules.
 
-A preset is only a dict of values; every entry can also be set on its own.
+World presets: the values measured best in each world the minefield lab knows, so that
+``TDFalcon(13, n_actions=5, preset="grid")`` is, decision for decision, the agent ``minefield train``
+runs there (the lab resolves a world to one of these names, then applies only the user's values):
+
+- ``grid``: the defaults, with loops broken at decision time (``loop_break=3``: a decision that would
+  repeat a run of three (state, action) pairs of its episode takes a random other valid move). The grid
+  world on clean sonar. Chosen on seed group 0 by the worst run, confirmed on groups 4-6 (99.1% late,
+  worst run 93.9%, against 96.8% and 61.1% without).
+- ``grid-map``: ``noisy`` with ``loop_break=3``: the grid world under sonar noise behind the map filter,
+  where states repeat exactly again (chosen on group 0 at sonar noise 1; held out on groups 1-3: 98.2,
+  95.4 and 89.8% at noise 0.5, 1 and 2).
+- ``moves``: the defaults with containment 0.99 and verification (margin 0.4) whose look-ups read only
+  the boxes that contain the state: the continuous world driven by the five moves (chosen on group 0;
+  at or above 97% late and 98% greedy within 60 nodes held out).
+- ``steering``: ``continuous`` with random steering on a lattice of 5 values (``explore_lattice=5``, one
+  a sonar ray of the default sonar) and the two-sided bound of the Q update: the continuous world's
+  steering (88.0% late with 464 nodes held out, groups 1-3). With a sonar of R rays the lab sets
+  ``explore_lattice=R``.
+
+A preset is only a dict of values; every entry can also be set on its own. Where a value given on its
+own takes away what a preset's value needs (``containment=None`` under ``moves``, whose look-ups read
+containment), the preset's dependent value follows it (``lookup_containment`` is turned off).
 """
 
 from __future__ import annotations
@@ -43,7 +64,11 @@ _PAPER = {
     "terminal": "bootstrap",
     "containment": None,
     "q_window": None,
+    "exploration_fraction": None,  # epsilon falls by 0.0005 a trial, whatever the run's length
 }
+
+_CONTINUOUS = {"rho": (0.5, 0.95, 0.75)}
+_NOISY = {"beta": (0.2, 1.0, 1.0), "containment": 0.96, "bound": "both"}
 
 PRESETS = MappingProxyType(
     {
@@ -58,11 +83,17 @@ PRESETS = MappingProxyType(
                 "lookup_vigilance": False,
             }
         ),
-        "continuous": MappingProxyType({"rho": (0.5, 0.95, 0.75)}),
-        "noisy": MappingProxyType({"beta": (0.2, 1.0, 1.0), "containment": 0.96, "bound": "both"}),
+        "continuous": MappingProxyType(_CONTINUOUS),
+        "noisy": MappingProxyType(_NOISY),
         "knowledge": MappingProxyType({"rule_hold": 0.6, "timeout": "bootstrap"}),
+        "grid": MappingProxyType({"loop_break": 3}),
+        "grid-map": MappingProxyType({**_NOISY, "loop_break": 3}),
+        "moves": MappingProxyType({"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}),
+        "steering": MappingProxyType({**_CONTINUOUS, "explore_lattice": 5, "bound": "both"}),
     }
 )
+#: the presets of the worlds the minefield lab knows (the rest are general)
+WORLD_PRESETS = ("grid", "grid-map", "moves", "steering")
 
 
 def default_preset(selection: str, continuous: bool) -> str:

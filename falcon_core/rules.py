@@ -165,7 +165,9 @@ def check_rule(rule: Rule, index: int, state_dim: int, complement: np.ndarray, n
             raise ParameterError(f"{where}: {name} interval [{low}, {high}] is empty or outside [0, 1]")
         if high < 1.0 and i not in coded:
             raise ParameterError(
-                f"{where}: {name} <= {high} needs that feature complement-coded (only a lower bound can be held)"
+                f"{where}: {name} <= {high} needs that feature complement-coded (only a lower bound can be held): "
+                f"the agent's complement_state leaves out state index {i}; pass complement_state='all', or "
+                "indices that include it"
             )
     if not (isinstance(rule.q, (int, float)) and 0.0 <= rule.q <= 1.0):
         raise ParameterError(f"{where}: q={rule.q!r} is not allowed: expected a number in [0, 1]")

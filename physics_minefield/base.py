@@ -4,6 +4,14 @@ Subclasses supply small hooks (start the vehicle, carry out an action, sense, th
 in info) rather than copying the loop; a user's variant overrides the public ones: ``reward`` here, and the
 continuous world's ``water_velocity``, ``draw_field`` (where the vehicle, the target and the
 mines go) and ``obstacles`` (solid shapes beside the mines).
+
+What those hooks may read (public, in both worlds): ``position``, ``heading_radians``, ``target`` and
+``distance_to_target`` (properties, in cells), ``outcome`` (how the step just taken ended the episode:
+"success", "mine", "wall" or "timeout"; None while it goes on), ``steps`` (decisions taken this episode),
+``layout`` (the field: ``layout.mines``, ``layout.vehicle``, ``layout.target``), ``size``, ``max_steps``,
+``np_random`` (the episode's field generator) and the arguments the world was made with (``n_mines``,
+``noise``, ...). The grid world adds ``cell`` and ``heading`` (an octant, 0 = up, clockwise); the continuous
+world adds ``angle`` (radians) and ``world.position``.
 """
 
 from __future__ import annotations
@@ -42,7 +50,8 @@ def check_options(options: object) -> Mapping:
 
 
 class MinefieldBase(gym.Env):
-    """The episode loop of the minefield task; subclasses supply the motion and the sensing."""
+    """The episode loop of the minefield task; subclasses supply the motion and the sensing (the module's docstring
+    lists what a variant's hooks may read)."""
 
     #: render_fps: the decision rate (one frame per decision); here the screen time of one move in the package's
     #: own videos, 0.2 s, and in the continuous world its simulated seconds per decision
@@ -105,6 +114,8 @@ class MinefieldBase(gym.Env):
         self._bearing: tuple[float, ...] = ()
         self.noise_random: np.random.Generator | None = None  # the noise draws; apart from the field drawing
         self.noise_state: dict[str, dict] = {}  # the stateful noise models' states, by name; emptied at every reset
+        if isinstance(self._ray_filter, OccupancyMap):
+            self._ray_filter.states = self.noise_state  # a stateful model's likelihood reads its state
         self._invalid = False
 
     @property
@@ -121,7 +132,7 @@ class MinefieldBase(gym.Env):
         if seed is not None or self.noise_random is None:
             self.noise_random = np.random.Generator(np.random.PCG64(self.np_random.bit_generator.seed_seq.spawn(1)[0]))
         options = check_options(options)
-        self.noise_state = {}
+        self.noise_state.clear()
         if "layout" in options:
             self.layout = layout_from_options(options["layout"], self.size)
         else:
@@ -184,6 +195,27 @@ class MinefieldBase(gym.Env):
         if self.outcome is None and self.reward_scheme == "immediate":
             return 1.0 / (1.0 + self._distance_to_target())
         return 0.0
+
+    # ----------------------------------------------------------------- what a variant's hooks may read
+    @property
+    def position(self) -> tuple[float, float]:
+        """The vehicle's position in cells, (x, y), y downward (a grid cell (i, j) lies at (i, j))."""
+        return tuple(float(v) for v in self.world.position)  # type: ignore[return-value]
+
+    @property
+    def heading_radians(self) -> float:
+        """The vehicle's heading in radians: 0 along +x, clockwise positive (y downward)."""
+        return float(self._heading_angle())
+
+    @property
+    def target(self) -> tuple[float, float]:
+        """The target's position in cells, (x, y)."""
+        return tuple(float(v) for v in self.layout.target)  # type: ignore[return-value]
+
+    @property
+    def distance_to_target(self) -> float:
+        """The distance to the target: in moves in the grid world, in cells (straight line) in the continuous one."""
+        return float(self._distance_to_target())
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -316,26 +348,30 @@ class MinefieldBase(gym.Env):
 
     def scene(self, hud: str = "") -> Scene:
         """A plain description of the current state for ``render`` (no pymunk objects)."""
-        position = self.world.position
-        sensed = self._sensed_ends or [None] * len(self._sonar)
-        rays = tuple(
-            Ray(position, (float(e[0]), float(e[1])), float(r), None if s is None else (float(s[0]), float(s[1])))
-            for e, r, s in zip(self._sonar_ends, self._sonar, sensed)
-        )
-        return Scene(
-            size=self.size,
-            mines=tuple((float(x), float(y)) for x, y in self.layout.mines),
-            mine_radius=self.world.mine_radius,
-            target=(float(self.layout.target[0]), float(self.layout.target[1])),
-            vehicle=position,
-            vehicle_radius=self.world.vehicle_radius,
-            heading=self._heading_angle(),
-            rays=rays,
-            trail=tuple(self.trail),
-            hud=hud,
-            outcome=self.outcome,
-            occupancy=tuple(map(tuple, self._ray_filter.occupancy.tolist()))
-            if isinstance(self._ray_filter, OccupancyMap)
-            else (),
-            obstacles=tuple(self.world.obstacle_shapes()),
-        )
+        return scene_of(self, hud)
+
+
+def scene_of(env: MinefieldBase, hud: str) -> Scene:
+    """The scene of a minefield world as it is now: the field, the vehicle, its rays, trail and map, and ``hud``."""
+    position = env.world.position
+    sensed = env._sensed_ends or [None] * len(env._sonar)
+    rays = tuple(
+        Ray(position, (float(e[0]), float(e[1])), float(r), None if s is None else (float(s[0]), float(s[1])))
+        for e, r, s in zip(env._sonar_ends, env._sonar, sensed)
+    )
+    occupancy = env._ray_filter.occupancy.tolist() if isinstance(env._ray_filter, OccupancyMap) else ()
+    return Scene(
+        size=env.size,
+        mines=tuple((float(x), float(y)) for x, y in env.layout.mines),
+        mine_radius=env.world.mine_radius,
+        target=env.target,
+        vehicle=position,
+        vehicle_radius=env.world.vehicle_radius,
+        heading=env._heading_angle(),
+        rays=rays,
+        trail=tuple(env.trail),
+        hud=hud,
+        outcome=env.outcome,
+        occupancy=tuple(map(tuple, occupancy)),
+        obstacles=tuple(env.world.obstacle_shapes()),
+    )

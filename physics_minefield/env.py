@@ -66,8 +66,9 @@ class MinefieldEnv(MinefieldBase):
     ## Episode End
     ``terminated``: the vehicle reaches the target (``outcome="success"``) or touches a mine
     (``"mine"``). ``truncated``: ``max_steps`` moves made (``"timeout"``); a time-out is not a
-    terminal state, so its ``action_mask`` is the true one. (The ``"wall"`` outcome exists only
-    in the continuous world: here a move off the field is not offered.) The environment owns the
+    terminal state, so its ``action_mask`` is the true one. (A move off the field is not offered,
+    so the stock field ends no episode on a wall; a variant's ``obstacles()`` are not masked: a move into
+    one is offered and ends the episode with ``"wall"``.) The environment owns the
     horizon: ``gymnasium.make(..., max_steps=N)`` or ``max_episode_steps=N`` (which sets
     ``max_steps``) both end the episode at step N with ``outcome="timeout"``; the two given with
     different values are refused.

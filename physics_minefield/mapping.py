@@ -60,6 +60,7 @@ class OccupancyMap:
                 "likelihood of a reading given the true distance (Kind.likelihood), which the map filter needs"
             )
         self.size, self.radius = size, mine_radius
+        self.states: dict[str, dict] = {}  # the environment's stateful noise models' states (a stateful likelihood's)
         self.compiled = True  # the compiled update when it is built (False: the NumPy reference, for its tests)
         self.adjacent = np.zeros(0)  # the last rays' posterior probability that their first obstacle is adjacent
         self.prior = n_mines / max(size * size - 2, 1)
@@ -107,17 +108,24 @@ class OccupancyMap:
         free slots), then the certain wall; ``hits`` (rays, K + 1): the distance of each hypothesis."""
         if _compiled is None or not self.compiled:
             return self._update_numpy(slots, hits, z)
-        likelihood = np.ascontiguousarray(self.model.kind.likelihood(z[:, None], hits, self.model.level), dtype=float)
+        likelihood = np.ascontiguousarray(self._likelihood(z[:, None], hits), dtype=float)
         out, adjacent = np.empty(z.size), np.empty(z.size)
         _compiled.update_rays(self.p, slots, hits, likelihood, z, DANGER_QUANTILE, out, adjacent)
         return out, adjacent
+
+    def _likelihood(self, z: np.ndarray, hits: np.ndarray) -> np.ndarray:
+        """The model's likelihood of the readings given each hypothesis (a stateful model's given its state)."""
+        kind = self.model.kind
+        if kind.stateful:
+            return kind.likelihood(z, hits, self.model.level, self.states.setdefault(self.model.name, {}))
+        return kind.likelihood(z, hits, self.model.level)
 
     def _update_numpy(self, slots: np.ndarray, hits: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The update as array operations: the reference the compiled update is held to."""
         p = self.p[slots]
         before = np.cumprod(1.0 - p[:, :-1], axis=1)  # prod_{j<k} (1 - p_j) for each hypothesis k
         prior = p[:, 1:]
-        weight = before * prior * self.model.kind.likelihood(z[:, None], hits, self.model.level)
+        weight = before * prior * self._likelihood(z[:, None], hits)
         total = weight.sum(axis=1, keepdims=True)
         explained = total[:, 0] > 0.0
         if not explained.all():  # a reading no hypothesis explains (out of the model): that ray is left as read

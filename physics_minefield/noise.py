@@ -15,7 +15,11 @@ A spec is a comma-separated list ``name=value`` applied in order, for example
 
 ``sonar_drift`` and ``sonar_ar1`` are temporally correlated: a model with state (``Kind.stateful``) gets
 a dict of its own, emptied at every reset, as a fourth argument of its ``apply``. They declare no
-likelihood (a reading's error depends on the episode's past), so the map filter refuses them. Every
+likelihood (a reading's error depends on the episode's past), so the map filter refuses them: its Bayes
+update takes each reading's error as independent of every other reading's, given the field. A stateful
+model of one's own may declare a likelihood that takes the model's state as a fourth argument (what the
+filter may know of the sensor's state, such as a fault flag the sensor reports): the map filter then
+passes it the state of the reading it updates on. Every
 model acts on the readings, before the sonar filter; one registered with ``after_filter=True`` acts on
 what the filter reports instead (a fault between the filter and the agent).
 
@@ -30,6 +34,7 @@ model at level 0 draws nothing, so level 0 is exactly the noiseless environment.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -133,20 +138,45 @@ MODELS: dict[str, Kind] = {
     "sonar_ar1": Kind(0.0, None, "sonar", _ar1, stateful=True),
     "bearing_flip": Kind(0.0, 1.0, "bearing"),
 }
+BUILT_IN = frozenset(MODELS)  # the package's own models, never replaced
 
 
-def register_noise(name: str, kind: Kind) -> None:
+def register_noise(name: str, kind: Kind, replace: bool = False) -> None:
     """Add a sonar noise model under ``name`` (usable in every noise spec from then on); a bearing model is
-    the package's own, and a name is registered once."""
+    the package's own. A name is registered once, unless ``replace`` (a model of one's own edited in a notebook;
+    the package's own models are never replaced). ``kind.apply`` must take (distances, level, rng), and a
+    state dict fourth when ``kind.stateful``; ``kind.likelihood`` (readings, distances, level), and the state
+    fourth when the model is stateful."""
     if not isinstance(name, str) or not name.isidentifier():
         raise MinefieldError(f"name={name!r} is not allowed: expected a name such as 'sonar_bias'")
-    if name in MODELS:
-        raise MinefieldError(f"name={name!r} is not allowed: a noise model of that name is registered already")
-    if kind.acts_on != "sonar" or kind.apply is None:
+    if name in BUILT_IN:
+        raise MinefieldError(f"name={name!r} is not allowed: it is one of the package's own noise models")
+    if name in MODELS and not replace:
+        raise MinefieldError(
+            f"name={name!r} is not allowed: a noise model of that name is registered already (replace=True replaces it)"
+        )
+    if not isinstance(kind, Kind) or kind.acts_on != "sonar" or kind.apply is None:
         raise MinefieldError(
             f"kind={kind!r} is not allowed: a registered model acts on the sonar (acts_on='sonar') and has an apply"
         )
+    arguments = ("distances", "level", "rng", "state") if kind.stateful else ("distances", "level", "rng")
+    _check_arity(name, "apply", kind.apply, arguments)
+    if kind.likelihood is not None:
+        _check_arity(name, "likelihood", kind.likelihood, ("readings", "distances", "level", *arguments[3:]))
     MODELS[name] = kind
+
+
+def _check_arity(name: str, role: str, function: Callable, arguments: tuple[str, ...]) -> None:
+    """Refuse a model's function that cannot be called with these positional arguments."""
+    try:
+        inspect.signature(function).bind(*arguments)
+    except TypeError:
+        raise MinefieldError(
+            f"kind.{role} of {name!r} is not allowed: it must take {len(arguments)} arguments ({', '.join(arguments)})"
+            + ("; a stateful model takes its state fourth" if "state" in arguments else "")
+        ) from None
+    except ValueError:  # a callable without a signature (a builtin): called as it is
+        pass
 
 
 @dataclass(frozen=True)

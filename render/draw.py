@@ -26,7 +26,8 @@ HUD_TEXT = (240, 240, 240)
 OUTCOME_COLOURS = {"success": (40, 170, 80), "mine": (210, 50, 40), "timeout": (200, 140, 20), "wall": (210, 50, 40)}
 #: what a frame shows, in words (for a page that shows the frames)
 LEGEND = (
-    "The learning curve: the mean success rate per block of trials over the runs, with its 95% band.",
+    "The learning curve: the mean success rate per block of trials over the runs (with its 95% band where there "
+    "are several runs).",
     "A video frame: the field's cells on a light grid, mines as dark discs, obstacles (where a variant has them) as "
     "dark grey shapes, the target as a green square, the vehicle as a blue disc with its heading as a line and its "
     "path as a light blue trail.",

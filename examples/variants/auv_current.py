@@ -1,5 +1,5 @@
 """An AUV with a differential drive in a tidal current: the water's flow turns with time, and a reward of its own
-that charges for energy.
+that charges for energy (so its rewards lie in [-energy, 1 - energy], the range it declares as ``reward_range``).
 
 Run it in the lab:  minefield train --env examples/variants/auv_current.py:TidalAUV --env-arg tide=0.3
 """
@@ -21,7 +21,10 @@ class TidalAUV(MinefieldContinuousEnv):
             raise ValueError(f"tide={tide!r} is not allowed: expected cells/s in [0, 1]")
         if not isinstance(period, int) or period < 1:
             raise ValueError(f"period={period!r} is not allowed: expected an integer >= 1")
+        if not 0.0 <= energy <= 1.0:
+            raise ValueError(f"energy={energy!r} is not allowed: expected a reward cost in [0, 1]")
         self.tide, self.period, self.energy = tide, period, energy
+        self.reward_range = (-energy, 1.0 - energy)  # the rewards' range, which the lab maps into the agents' [0, 1]
 
     def water_velocity(self, position: tuple[float, float]) -> tuple[float, float]:
         turn = 2.0 * math.pi * self.steps / self.period

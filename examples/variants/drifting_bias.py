@@ -8,7 +8,7 @@ Run it in the lab:  minefield train --env examples/variants/drifting_bias.py:Bia
 import numpy as np
 
 from physics_minefield import MinefieldEnv
-from physics_minefield.noise import MODELS, Kind, register_noise
+from physics_minefield.noise import Kind, register_noise
 
 STEP = 0.05  # the share of the level by which a ray's bias walks at each reading
 
@@ -22,8 +22,7 @@ def biased(distances: np.ndarray, level: float, rng: np.random.Generator, state:
     return np.maximum(distances + state["bias"], 0.0)
 
 
-if "sonar_bias" not in MODELS:
-    register_noise("sonar_bias", Kind(0.0, 5.0, "sonar", biased, stateful=True))
+register_noise("sonar_bias", Kind(0.0, 5.0, "sonar", biased, stateful=True), replace=True)  # re-run: replaced
 
 
 class BiasedSonarMinefield(MinefieldEnv):

@@ -10,7 +10,6 @@ Stable-Baselines3's ``predict`` and ``learn(total_timesteps)``.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -23,22 +22,29 @@ from falcon_core.loops import LoopBreaker
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
 from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
-from physics_minefield.lab.environments import check_spaces, class_path, observation_scaler
+from physics_minefield.lab.environments import class_path, for_agents, observation_scaler
 from physics_minefield.lab.factories import make_agent, to_agent_action, to_env_action
+from physics_minefield.lab.rollout import CUT, play
+from physics_minefield.lab.world_errors import reset
 
 #: what ``learn`` takes as Stable-Baselines3 calls it (a training budget), against a transition
 _TRAINING = {"total_timesteps", "callback", "progress_bar", "log_interval", "reset_num_timesteps", "tb_log_name"}
 
 
-def env_config_of(env: gym.Env) -> EnvConfig:
-    """The lab's description of a minefield environment, read from the environment itself (through its wrappers)."""
+def env_config_of(env: gym.Env, **lab: Any) -> EnvConfig:
+    """The lab's description of an environment object, read from the environment itself through its wrappers
+    (``lab``: the lab's maps of its values, ``reward_range`` and ``obs_bounds``). A stock world unwrapped, or
+    wrapped without a change of its spaces, is described by its options; any other by its class, with the
+    object itself as what the configuration reads its spaces and observations from."""
+    if not isinstance(env, gym.Env):
+        raise ParameterError(
+            f"env={env!r} is not allowed: expected a gymnasium.Env object, e.g. gymnasium.make('Minefield-v0')"
+        )
     base = env.unwrapped
-    if type(base) is MinefieldContinuousEnv:
-        kind = "continuous"
-    elif type(base) is MinefieldEnv:
-        kind = "discrete"
-    else:  # a variant, or any other environment: named by its class, made with its own defaults
-        return EnvConfig(kind=class_path(type(base)))
+    kind = {MinefieldContinuousEnv: "continuous", MinefieldEnv: "discrete"}.get(type(base))
+    same = env.observation_space == base.observation_space and env.action_space == base.action_space
+    if kind is None or not same:  # a variant, any other environment, or a wrapper that changes what it shows
+        return EnvConfig(kind=kind or class_path(type(base)), given=env, **lab)
     noise = ",".join(f"{model.name}={model.level!r}" for model in base.noise)
     values = {
         "kind": kind,
@@ -51,19 +57,29 @@ def env_config_of(env: gym.Env) -> EnvConfig:
         "map_posterior": base.map_posterior or None,
     }
     values.update({name: getattr(base, name) for name in ONLY[kind]})
-    return EnvConfig(**values)
+    return EnvConfig(**values, **lab)
 
 
 def agent_for(
-    env: gym.Env, seed: int | None = None, rules: str | os.PathLike | Sequence[dict] | None = None, **overrides: Any
+    env: gym.Env,
+    seed: int | None = None,
+    rules: str | os.PathLike | Sequence[dict] | None = None,
+    total_trials: int = 3000,
+    **overrides: Any,
 ) -> EnvAgent:
     """The TD-FALCON agent the lab runs for ``env``, sized for it, seeded with ``seed``.
 
     ``rules`` (a rules TOML file's path, or its ``[[rule]]`` tables as dicts) are inserted and held
     (the knowledge preset's values); ``overrides`` set single parameters (``selection="enumerate"``
-    gives the lab's action enumeration). What was applied is in ``agent.configuration`` and in the
-    saved agent's context.
+    gives the lab's action enumeration). ``total_trials``, the episodes the agent will learn from in a loop of
+    one's own, fits the exploration to them (epsilon reaches its floor after ``exploration_fraction`` of them;
+    ``learn(total_timesteps)`` fits it to its steps instead). ``reward_range=(low, high)`` declares the range the
+    world's rewards lie in (default: the one the environment declares, else [0, 1]); ``obs_bounds`` the bounds of
+    its observation's entries (default: the space's, and for an unbounded entry the range seen in random
+    steps of a copy of ``env``). The spaces read are those of ``env`` as given, wrappers included. What was
+    applied is in ``agent.configuration`` and in the saved agent's context.
     """
+    lab = {name: overrides.pop(name) for name in ("reward_range", "obs_bounds") if name in overrides}
     selection = overrides.pop("selection", "direct")
     if selection not in ("direct", "enumerate"):
         raise ParameterError(f"selection={selection!r} is not allowed: expected 'direct' or 'enumerate'")
@@ -71,13 +87,13 @@ def agent_for(
         rules = load_rules_tables(rules, "rules=")
     config = ExperimentConfig(
         agent="da" if selection == "direct" else "ae",
-        env=env_config_of(env),
+        trials=total_trials,
+        env=env_config_of(env, **lab),
         params=overrides,
         rules=tuple(rules or ()),
     )
-    check_spaces(config.env.kind, env.observation_space, env.action_space)
     agent = make_agent(config, seed, env)
-    agent.context["env"] = dataclasses.asdict(config.env)
+    agent.context["env"] = config.env.to_dict()
     agent.context["agent_for"] = {"resolved_params": dict(config.resolved), "rules": len(config.rules)}
     return EnvAgent(agent, env, config)
 
@@ -91,7 +107,8 @@ class EnvAgent:
     def __init__(self, agent: TDFalcon, env: gym.Env, configuration: ExperimentConfig) -> None:
         self.agent = agent
         self.env = env
-        self._scale = observation_scaler(env.observation_space)  # into [0, 1] from the bounds (None: it is)
+        # flattened and scaled into [0, 1] from the bounds (None: it is such a vector)
+        self._scale = observation_scaler(env.observation_space, configuration.env.obs_bounds)
         self._memories: dict[int, LoopBreaker] = {}  # predict's episode memories, one a row of a batch
         self.configuration = configuration  # the lab's configuration this agent was built from
         self._given: tuple[object, object] | None = None  # the last action act gave, and the agent's own of it
@@ -169,24 +186,38 @@ class EnvAgent:
         progress_bar: bool = False,
         **_: Any,
     ) -> EnvAgent:
-        """The lab's loop on ``self.env`` for ``total_timesteps`` steps; ``callback(locals, globals)`` after each
-        step (False stops), as Stable-Baselines3 calls a plain function."""
+        """The lab's one episode loop (``rollout.play``) on ``self.env`` for ``total_timesteps`` steps, the
+        exploration fitted to them; ``callback(locals, globals)`` after each step (False stops), as
+        Stable-Baselines3 calls a plain function."""
         from tqdm import tqdm
 
         if isinstance(total_timesteps, bool) or not isinstance(total_timesteps, int) or total_timesteps < 1:
             raise ParameterError(f"total_timesteps={total_timesteps!r} is not allowed: expected an integer >= 1")
-        obs, info = self.env.reset(seed=self.agent.seed)
+        agent = self.agent
+        per_step = agent.params.exploration_fraction is not None  # the schedule fitted to the steps
+        if per_step:
+            agent.params = agent.params.planned(total_timesteps)
+            agent.exploration.decay = agent.params.epsilon_decay
+            agent.context["exploration"] = {"per": "step", "budget": total_timesteps}
+        view = for_agents(self.env, self.configuration.env.kind, self.configuration.env.obs_bounds)
+        stopped = False
+
+        def each(action: object, decision: object, info: dict) -> bool:
+            nonlocal stopped
+            bar.update(1)
+            if per_step:
+                agent.exploration.step()
+            stopped = callback is not None and callback(locals(), globals()) is False
+            return stopped
+
+        left = total_timesteps
+        obs, info = reset(view, seed=agent.seed)
         with tqdm(total=total_timesteps, disable=not progress_bar, unit="step") as bar:
-            for _step in range(total_timesteps):
-                action = self.act(obs, info.get("action_mask"))
-                next_obs, reward, terminated, truncated, info = self.env.step(action)
-                mask = None if terminated else info.get("action_mask")
-                self.learn(obs, action, float(reward), next_obs, terminated, mask, truncated=truncated)
-                obs = next_obs
-                bar.update(1)
-                if terminated or truncated:
-                    self.agent.exploration.step()
-                    obs, info = self.env.reset()
-                if callback is not None and callback(locals(), globals()) is False:
-                    break
+            while left > 0 and not stopped:
+                episode = play(agent, view, obs, info, after_step=each, steps=left)
+                left -= episode.decisions
+                if episode.outcome != CUT:
+                    if not per_step:
+                        agent.exploration.step()
+                    obs, info = reset(view)
         return self

@@ -44,6 +44,12 @@ def parser() -> argparse.ArgumentParser:
 
     top = OneLineParser(prog="minefield", description=DESCRIPTION)
     top.add_argument("--version", action="version", version=f"minefield {__version__}")
+    top.add_argument(
+        "--traceback",
+        action="store_true",
+        help="print the whole traceback of an error instead of its one line; an option of the minefield command, "
+        "given before the subcommand (minefield --traceback train ...); MINEFIELD_TRACEBACK=1 does the same",
+    )
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
 
     def command(name: str, summary: str, func: Callable) -> argparse.ArgumentParser:
@@ -138,16 +144,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=folder, default="minefield-demo", help="output folder (default minefield-demo)")
     p.add_argument("--trials", type=positive, default=1500, help="training trials (default 1500)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the run (default 0)")
-    p.add_argument("--episodes", type=positive, default=4, help="greedy episodes in the video (default 4)")
+    p.add_argument("--episodes", type=positive, help="greedy episodes in the video (default 4; not with --no-video)")
     p.add_argument("--no-video", action="store_true", help="skip the video")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
     p = command("video", "record greedy episodes of a freshly trained or a saved agent", run.video)
     p.add_argument(
         "--agent",
-        default="da",
         help="da, ae, bp (trained first), or PATH.npz of a saved agent, recorded in the world it was trained in "
-        "unless environment options are given (default da)",
+        "unless environment options are given (default da; not with --compare)",
     )
     p.add_argument("--trials", type=positive, help="training trials of a fresh agent (default 1500)")
     p.add_argument("--seed", type=seed, help="seed of training and of the recorded fields (default 0)")
@@ -156,7 +161,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=int, default=30, help="frames per second (default 30)")
     p.add_argument("--px", type=pixels, default=512, help="pixels a side of one episode's frame, 64-4096 (default 512)")
     p.add_argument("--tile", metavar="ROWS,COLS", help="several episodes side by side")
-    p.add_argument("--compare", metavar="AGENTS", help="agents side by side on the same fields, e.g. da,ae")
+    p.add_argument(
+        "--compare",
+        metavar="AGENTS",
+        help="agents trained fresh and recorded side by side on the same fields, e.g. da,ae (not with --agent)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     env_options(p)
     agent_options(p)
@@ -189,6 +198,15 @@ def parser() -> argparse.ArgumentParser:
     p = command("report", "write index.html: a folder's reports, figures and videos as one page", run.report)
     p.add_argument("folder", metavar="DIR", help="a results folder (of any command)")
 
+    p = command(
+        "env-args",
+        "print a world's arguments and the values that would run, its spaces, how the agents read it, the agent",
+        run.env_args,
+    )
+    experiment_options(p, TRAIN, agent=True)
+    env_options(p)
+    agent_options(p)
+
     p = command("snapshot", "draw a freshly drawn field to a PNG", run.snapshot)
     p.add_argument("--out", required=True, help="FILE.png (its folder must exist)")
     p.add_argument("--px", type=pixels, default=768, help="pixels a side, 64-4096 (default 768)")
@@ -198,14 +216,27 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command: bad input prints one line and exits 2; Ctrl-C exits 130 and SIGTERM 143."""
+    """Run the command: bad input, a user's world that raises included, prints one line and exits 2 (the whole
+    traceback with --traceback or MINEFIELD_TRACEBACK=1); Ctrl-C exits 130 and SIGTERM 143, with one line
+    whenever the signal comes."""
+    import os
+    import traceback
+
     args = parser().parse_args(argv)
+    whole = args.traceback or os.environ.get("MINEFIELD_TRACEBACK", "").strip() not in ("", "0")
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, raise_stop) if main_thread else None
     try:
-        args.func(args)
+        try:
+            args.func(args)
+        finally:
+            if main_thread:  # a SIGTERM up to here stops the command; a later one adds nothing to its end
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
     except USER_ERRORS as error:
-        print(f"minefield: error: {error}", file=sys.stderr)
+        if whole:
+            print(getattr(error, "traceback_text", "") or traceback.format_exc(), end="", file=sys.stderr)
+        else:
+            print(f"minefield: error: {error}", file=sys.stderr)
         return 2
     except ClusterError as error:
         print(f"minefield: error: {error}", file=sys.stderr)

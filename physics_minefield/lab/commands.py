@@ -84,10 +84,20 @@ def train(args: argparse.Namespace) -> None:
     for summary, group, (_, folder) in zip(summaries.values(), args.seed_groups, experiments.values()):
         late = summary["late"]
         greedy = summary["greedy"]["success"]["mean"]
+        if summary["success_signal"]:
+            measure = (
+                f"late success {late['success']['mean'] * 100:.1f}% "
+                f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
+                + ("" if greedy != greedy else f"greedy {greedy * 100:.1f}%, ")
+            )
+        else:  # a world that tells no success: its return, in its own units
+            greedy_return = summary["greedy"]["return"]["mean"]
+            measure = f"late return {late['return']['mean']:.4g}, " + (
+                "" if greedy_return != greedy_return else f"greedy return {greedy_return:.4g}, "
+            )
         print(
-            f"{config.agent} (seed group {group}): late success {late['success']['mean'] * 100:.1f}% "
-            f"(runs {[round(s * 100, 1) for s in summary['late_success_per_run']]}), "
-            + ("" if greedy != greedy else f"greedy {greedy * 100:.1f}%, ")
+            f"{config.agent} (seed group {group}): "
+            + measure
             + ("" if unit == "(no size)" else f"{unit} {late['nodes']['mean']:.0f}, ")
             + f"{late['us_agent']['mean']:.1f} us/step (agent)"
         )
@@ -191,7 +201,12 @@ def demo(args: argparse.Namespace) -> None:
     """The main job: train DA on the paper's field, print its curve, write its plot and video."""
     from physics_minefield.lab.demo import demo
 
-    print(demo(args.out, args.trials, args.seed, args.episodes, not args.no_video, not args.quiet))
+    if args.no_video and args.episodes is not None:
+        raise ParameterError(
+            f"--episodes {args.episodes} has no effect with --no-video: no video is recorded; leave out one of them"
+        )
+    episodes = {} if args.episodes is None else {"episodes": args.episodes}  # else the library's default
+    print(demo(args.out, args.trials, args.seed, **episodes, video=not args.no_video, progress=not args.quiet))
 
 
 def video(args: argparse.Namespace) -> None:
@@ -199,6 +214,17 @@ def video(args: argparse.Namespace) -> None:
     from physics_minefield.lab.recording import VideoSettings, record_comparison, record_video, trained_or_loaded
     from render.video import VideoWriter
 
+    if args.compare is not None:
+        if not args.compare.strip():
+            raise ParameterError(
+                f"--compare {args.compare!r} is not allowed: expected the agents to compare, some of "
+                f"{', '.join(AGENTS)} such as da,ae"
+            )
+        if args.agent is not None:
+            raise ParameterError(
+                f"--agent {args.agent} has no effect with --compare {args.compare}: the compared agents are the ones "
+                "--compare names, each trained fresh; leave out --agent, or record the saved agent without --compare"
+            )
     grid = None
     if args.tile:
         try:
@@ -216,6 +242,9 @@ def video(args: argparse.Namespace) -> None:
     VideoWriter(args.out, args.fps).abort()  # checks extension and folder before any training
     if args.compare:
         kinds = _labels(args.compare, AGENTS, "--compare")
+        twice = sorted({kind for kind in kinds if kinds.count(kind) > 1})
+        if twice:
+            raise ParameterError(f"--compare {args.compare!r} names {twice[0]} twice: expected each agent once")
         config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), VIDEO)
         agents = {
             kind.upper(): trained_or_loaded(kind, config.replace(agent=kind), not args.quiet)[0] for kind in kinds
@@ -224,17 +253,18 @@ def video(args: argparse.Namespace) -> None:
         summary = "; ".join(f"{label} {', '.join(o)}" for label, o in info["outcomes"].items())
         print(f"wrote {info['path']}: {info['frames']} frames; outcomes {summary}")
         return
-    saved = args.agent not in AGENTS
-    if saved and Path(args.agent).is_file():  # a saved agent is not trained again: training options change nothing
+    spec = VIDEO["agent"] if args.agent is None else args.agent
+    saved = spec not in AGENTS
+    if saved and Path(spec).is_file():  # a saved agent is not trained again: training options change nothing
         given = [f"--{k.replace('_', '-')}" for k in TRAINING_OPTIONS if getattr(args, k, None) not in (None, [])]
         if given:
             raise ParameterError(
-                f"{given[0]} has no effect with a saved agent (--agent {args.agent}): it is not trained again; "
+                f"{given[0]} has no effect with a saved agent (--agent {spec}): it is not trained again; "
                 "leave it out, or give --agent da, ae or bp to train a fresh one"
             )
-    kind = "da" if saved else args.agent  # a saved agent: the configuration only sets the world
+    kind = "da" if saved else spec  # a saved agent: the configuration only sets the world
     config = build_config(argparse.Namespace(**{**vars(args), "agent": None}), {**VIDEO, "agent": kind})
-    agent, env = trained_or_loaded(args.agent, config, not args.quiet, recorded_world=saved and not env_given(args))
+    agent, env = trained_or_loaded(spec, config, not args.quiet, recorded_world=saved and not env_given(args))
     info = record_video(agent, env, args.out, args.episodes, config.seed, settings, grid, not args.quiet)
     print(f"wrote {info['path']}: {info['frames']} frames, outcomes {', '.join(info['outcomes'])}")
 
@@ -269,6 +299,13 @@ def explain(args: argparse.Namespace) -> None:
 def env_given(args: argparse.Namespace) -> bool:
     """Whether any environment option was given on the command line."""
     return any(getattr(args, f.name, None) is not None for f in _ENV_FIELDS) or bool(getattr(args, "env_arg", None))
+
+
+def env_args(args: argparse.Namespace) -> None:
+    """Print what would run in a world: its arguments and their values, spaces, maps and the agent."""
+    from physics_minefield.lab.config import describe
+
+    print(describe(build_config(args, TRAIN)))
 
 
 def snapshot(args: argparse.Namespace) -> None:

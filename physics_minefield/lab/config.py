@@ -18,9 +18,12 @@ import gymnasium as gym
 
 from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
+from falcon_core.parameters import reward_range_pair
 from falcon_core.presets import default_preset, preset_values
 from physics_minefield.continuous import BEARINGS as CONTINUOUS_BEARINGS
 from physics_minefield.continuous import CONTROLLERS
+from physics_minefield.lab import environments
+from physics_minefield.lab.environments import MEASURE_STEPS
 
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
 DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo", "recurrent-ppo")  # Stable-Baselines3's and sb3-contrib's
@@ -62,10 +65,13 @@ ONLY = {
 }
 
 
-def option(help: str, default: Any = None, option: str | None = None, choices: tuple = ()) -> Any:
+def option(
+    help: str, default: Any = None, option: str | None = None, choices: tuple = (), parse: str | None = None
+) -> Any:
     """A dataclass field the command line offers as ``--option`` (default: the field's name), with this
-    help, these choices and the field's default written once, here."""
-    return field(default=default, metadata={"help": help, "option": option, "choices": choices})
+    help, these choices, the field's default and (``parse``) the name of the argument type that reads its
+    option written once, here."""
+    return field(default=default, metadata={"help": help, "option": option, "choices": choices, "parse": parse})
 
 
 @dataclass(frozen=True)
@@ -117,18 +123,53 @@ class EnvConfig:
     current: str | None = option("continuous world: the water's flow, uniform=VX:VY, vortex=S or shear=S (cells/s)")
     target_distance: bool | None = option("continuous world: one more observation entry, 1 / the target's distance")
     sonar_rays: int | None = option("continuous world: sonar rays spread over -90..+90 degrees, odd, in [3, 31]")
+    reward_range: tuple | None = option(
+        "the range the world's rewards lie in, LO,HI (e.g. -1,0): TD-FALCON learns (r - LO) / (HI - LO); a reward "
+        "outside it is refused. Default: the range the environment declares (its reward_range), else [0, 1]",
+        None,
+        None,
+        (),
+        "pair",
+    )
+    obs_bounds: Any = option(
+        "bounds of the observation the agents scale into [0, 1]: LO:HI for every unbounded entry, or LO:HI,LO:HI,... "
+        f"one an entry. Default: the space's bounds, and for an unbounded entry the range seen in "
+        f"{MEASURE_STEPS} random-policy steps from seed 0, widened by a tenth of it each side (recorded)",
+        None,
+        None,
+        (),
+        "bounds",
+    )
+    imports: tuple = option(
+        "a module (dotted name or path/file.py) to import first, here and in every worker: one that registers "
+        "noise models (register_noise) or Gymnasium ids (repeatable; imports = [...] in the [env] table)",
+        (),
+        "import",
+        (),
+        "modules",
+    )
     kwargs: Mapping[str, Any] = field(default_factory=dict)  # the environment's own arguments (--env-arg)
+    given: gym.Env | None = field(default=None, compare=False, repr=False)  # agent_for: the environment object
+    #   itself, wrappers included, whose spaces and observations are read instead of a new one's
 
     def __post_init__(self) -> None:
-        from physics_minefield.lab import environments
-
-        environments.entry(self.kind)  # refuses a name that names no environment
+        if isinstance(self.imports, (str, bytes)) or not all(isinstance(m, str) and m for m in self.imports):
+            raise ParameterError(
+                f"imports={self.imports!r} is not allowed: expected a list of module names or path/file.py"
+            )
+        object.__setattr__(self, "imports", tuple(environments.resolved_module(m) for m in self.imports))
+        self.load_imports()
+        if self.given is None:
+            object.__setattr__(self, "kind", environments.resolved_kind(self.kind))  # a file by its absolute path
+            environments.entry(self.kind)  # refuses a name that names no environment
         if not isinstance(self.kwargs, Mapping) or not all(isinstance(k, str) for k in self.kwargs):
             raise ParameterError(
                 f"kwargs={self.kwargs!r} is not allowed: expected a table of the environment's arguments"
             )
         object.__setattr__(self, "kwargs", dict(self.kwargs))
-        fields = [f for f in dataclasses.fields(self) if f.name not in ("kind", "kwargs")]
+        if self.reward_range is not None:
+            object.__setattr__(self, "reward_range", reward_range_pair("reward_range", self.reward_range))
+        fields = [f for f in dataclasses.fields(self) if f.name in STOCK_FIELDS]
         if environments.is_stock(self.kind):
             other = "continuous" if self.kind == "discrete" else "discrete"
             for name in ONLY[other]:
@@ -137,26 +178,71 @@ class EnvConfig:
                         f"{name}={getattr(self, name)!r} is not allowed with env={self.kind!r}: it is an argument of "
                         f"the {other} environment only"
                     )
-            for name in sorted(set(self.kwargs) & {f.name for f in fields}):
-                raise ParameterError(
-                    f"kwargs has {name!r}, an option of the stock worlds: give it as --{name.replace('_', '-')} "
-                    f"(env.{name} in a TOML file)"
-                )
-            environments.spaces(self.kind, self._key())  # made once a process for these arguments: they check them
-        else:
             for f in fields:
-                if getattr(self, f.name) != f.default:
+                if f.name in self.kwargs:
+                    flag = (f.metadata["option"] or f.name).replace("_", "-")
                     raise ParameterError(
-                        f"{f.name}={getattr(self, f.name)!r} is not allowed with env={self.kind!r}: the stock options "
-                        f"are the stock worlds'; pass the environment's own as --env-arg {f.name}=VALUE "
-                        "([env.kwargs] in a TOML file)"
+                        f"kwargs has {f.name!r}, an option of the stock worlds: give it as --{flag} "
+                        f"(env.{f.name} in a TOML file)"
                     )
+        elif self.given is None:
+            self._move_stock_options(fields)
             environments.check_arguments(self.kind, self.kwargs)
+        facts = self.facts()
+        bounds = environments.resolve_bounds(self.kind, facts.observation, self.obs_bounds, self._measure)
+        environments.check_spaces(self.kind, facts.observation, facts.action, bounds)
+        object.__setattr__(self, "obs_bounds", bounds)
+
+    def load_imports(self) -> None:
+        """Import the ``imports`` modules (once a process): what registers the world's noise models or ids."""
+        for module in self.imports:
+            environments.import_user_module(module, "imports")
+
+    def _move_stock_options(self, fields: list[dataclasses.Field]) -> None:
+        """For a world that is not stock: a stock option given (``--noise``, ``--mines``, ...) becomes its
+        constructor's argument of that name when it takes one, and is refused in one line when it does not."""
+        cls, _ = environments.entry(self.kind)
+        takes = environments.parameters(self.kind)
+        for f in fields:
+            value = getattr(self, f.name)
+            if value == f.default:
+                continue
+            flag = (f.metadata["option"] or f.name).replace("_", "-")
+            if f.name not in takes:
+                raise ParameterError(
+                    f"--{flag} {value!r} is not allowed with env={self.kind!r}: {cls.__name__} takes no argument "
+                    f"{f.name!r} (its arguments: {', '.join(sorted(takes)) or 'none'})"
+                )
+            if f.name in self.kwargs and self.kwargs[f.name] != value:
+                raise ParameterError(
+                    f"{f.name} is given twice for env={self.kind!r}: --{flag} {value!r} and --env-arg "
+                    f"{f.name}={self.kwargs[f.name]!r}; give it once"
+                )
+            self.kwargs[f.name] = value
+            object.__setattr__(self, f.name, f.default)
+
+    def _measure(self) -> Any:
+        """The range every observation entry took in the lab's random-policy steps (its unbounded entries'
+        bounds): on a copy of the given environment, else on one made with these arguments."""
+        if self.given is None:
+            return environments.measured_bounds(self.kind, self._key())
+        return environments.measure_observations(environments.copy_of(self.given), self.kind)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready form (the ``env`` table of config.json): a stock world's every field, any other
+        world's name, the arguments it received (``kwargs``) and the lab's two maps of its values."""
+        if environments.is_stock(self.kind):
+            names = [f.name for f in dataclasses.fields(self) if f.name != "given"]
+        else:
+            names = ["kind", "kwargs", "reward_range", "obs_bounds", "imports"]
+        out = {name: getattr(self, name) for name in names}
+        out["kwargs"], out["imports"] = dict(self.kwargs), list(self.imports)
+        if out["reward_range"] is not None:
+            out["reward_range"] = list(out["reward_range"])
+        return out
 
     def arguments(self) -> dict:
         """The keyword arguments of the environment's constructor."""
-        from physics_minefield.lab import environments
-
         if not environments.is_stock(self.kind):
             return dict(self.kwargs)
         names = ("size", "n_mines", "max_steps", "reward_scheme", "noise", "sonar_filter", "map_posterior")
@@ -164,16 +250,30 @@ class EnvConfig:
         return {**{name: getattr(self, name) for name in names if getattr(self, name) is not None}, **self.kwargs}
 
     def environment(self) -> gym.Env:
-        """The environment, as the lab's agents read it (observations scaled into [0, 1] from its bounds)."""
-        from physics_minefield.lab import environments
+        """The environment, as the lab's agents read it (observations flattened and scaled into [0, 1])."""
+        self.load_imports()  # a worker's first use of a configuration made elsewhere
+        return environments.for_agents(environments.make(self.kind, self.arguments()), self.kind, self.obs_bounds)
 
-        return environments.for_agents(environments.make(self.kind, self.arguments()), self.kind)
+    def facts(self) -> Any:
+        """The environment's spaces and the reward range it declares (``environments.WorldFacts``), read once
+        a process (from the given environment itself, for ``agent_for``)."""
+        if self.given is not None:
+            env = self.given
+            return environments.WorldFacts(
+                env.observation_space, env.action_space, environments.declared_reward_range(env)
+            )
+        return environments.facts(self.kind, self._key())
 
     def spaces(self) -> tuple[gym.Space, gym.Space]:
         """The environment's observation and action spaces (made once a process)."""
-        from physics_minefield.lab import environments
+        facts = self.facts()
+        return facts.observation, facts.action
 
-        return environments.spaces(self.kind, self._key())
+    def learned_reward_range(self) -> tuple[float, float] | None:
+        """The range TD-FALCON maps the world's rewards from: the one given, else the one the environment
+        declares; None for [0, 1] (no map)."""
+        declared = self.reward_range or self.facts().reward_range
+        return None if declared is None or tuple(declared) == (0.0, 1.0) else tuple(declared)
 
     def _key(self) -> str:
         """The arguments as one string: what the environment is made with, and the key of its checks."""
@@ -182,8 +282,6 @@ class EnvConfig:
     def argument(self, name: str) -> Any:
         """The value the environment's argument ``name`` takes: this configuration's, else (another
         environment) its registration's or its constructor's default; None when none is known."""
-        from physics_minefield.lab import environments
-
         given = self.arguments()
         if name in given or environments.is_stock(self.kind):
             return given.get(name)
@@ -191,11 +289,15 @@ class EnvConfig:
 
     def with_argument(self, name: str, value: Any) -> EnvConfig:
         """A copy that gives the environment's argument ``name`` this value (a stock option, or a kwarg)."""
-        from physics_minefield.lab import environments
-
-        if environments.is_stock(self.kind) and name in {f.name for f in dataclasses.fields(self)}:
+        if environments.is_stock(self.kind) and name in STOCK_FIELDS:
             return dataclasses.replace(self, **{name: value})
         return dataclasses.replace(self, kwargs={**self.kwargs, name: value})
+
+    def takes(self, name: str) -> bool:
+        """Whether the environment takes the argument ``name`` (a stock world takes its own options)."""
+        if environments.is_stock(self.kind):
+            return name in STOCK_FIELDS and name not in ONLY["continuous" if self.kind == "discrete" else "discrete"]
+        return name in environments.parameters(self.kind)
 
     @property
     def family(self) -> str | None:
@@ -203,9 +305,8 @@ class EnvConfig:
         "continuous", or None for any other environment."""
         from physics_minefield.continuous import MinefieldContinuousEnv
         from physics_minefield.env import MinefieldEnv
-        from physics_minefield.lab import environments
 
-        cls = environments.entry(self.kind)[0]
+        cls = type(self.given.unwrapped) if self.given is not None else environments.entry(self.kind)[0]
         if issubclass(cls, MinefieldContinuousEnv):
             return "continuous"
         return "discrete" if issubclass(cls, MinefieldEnv) else None
@@ -213,11 +314,17 @@ class EnvConfig:
     @property
     def steering(self) -> bool:
         """True for an environment with a continuous action (the continuous world's steering)."""
-        from physics_minefield.lab import environments
-
-        if environments.is_stock(self.kind):
+        if self.given is None and self.kind in ("discrete", "continuous"):
             return self.kind == "continuous" and self.controller != "moves"
         return isinstance(self.spaces()[1], gym.spaces.Box)
+
+
+#: the fields of the stock worlds' own options (every other field applies to any world)
+STOCK_FIELDS = frozenset(
+    name
+    for name in EnvConfig.__dataclass_fields__
+    if name not in ("kind", "kwargs", "given", "reward_range", "obs_bounds", "imports")
+)
 
 
 @dataclass(frozen=True)
@@ -262,7 +369,7 @@ class ExperimentConfig:
                 "bearing; run it on a minefield world or a variant built on one"
             )
         given = bool(self.rules) or bool(self.rules_from)
-        object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env, given))
+        object.__setattr__(self, "_resolved", resolved_params(self.agent, self.params, self.env, given, self.trials))
         if isinstance(self.rules, (str, bytes, Mapping)) or not isinstance(self.rules, (list, tuple)):
             raise ParameterError(f"rules={self.rules!r} is not allowed: expected a list of [[rule]] tables")
         object.__setattr__(self, "rules", tuple(dict(r) if isinstance(r, Mapping) else r for r in self.rules))
@@ -274,7 +381,29 @@ class ExperimentConfig:
             if self.rules and self.rules_from:
                 raise ParameterError("rules and rules_from are not allowed together: start from one source of rules")
         if self.rules:
-            self.parsed_rules()
+            self._check_rules_fit()
+
+    def _check_rules_fit(self) -> None:
+        """Refuse, before anything runs, rules the agent's network cannot hold (a bound below 1 on a feature its
+        ``complement_state`` leaves out), naming what the preset does and what to pass."""
+        from falcon_core import TDFalcon
+
+        rules = self.parsed_rules()
+        values = dict(self.resolved)
+        size = self.env.facts()
+        width = environments.flat_space(self.env.kind, size.observation).shape[0]
+        actions = (
+            {"n_actions": int(size.action.n)} if hasattr(size.action, "n") else {"action_dim": size.action.shape[0]}
+        )
+        probe = TDFalcon(width, selection="direct" if self.agent == "da" else "enumerate", **actions, **values)
+        try:
+            probe.insert_rules(rules)
+        except ParameterError as error:
+            coded = values["complement_state"]
+            raise ParameterError(
+                f"{error} (agent={self.agent!r} runs preset {values['preset']!r}, whose complement_state is "
+                f"{coded!r} here: give --param complement_state=all to hold these rules)"
+            ) from None
 
     @property
     def resolved(self) -> Mapping[str, Any]:
@@ -300,7 +429,7 @@ class ExperimentConfig:
             "seed_group": self.seed_group,
             "block": self.block,
             "evaluation_episodes": self.evaluation_episodes,
-            "env": dataclasses.asdict(self.env),
+            "env": self.env.to_dict(),
             "params": {k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()},
             "resolved_params": dict(self.resolved),
             "rules": [dict(r) for r in self.rules],
@@ -321,7 +450,7 @@ class ExperimentConfig:
         env = values.pop("env", {})
         if not isinstance(env, Mapping):
             raise ParameterError(f"env={env!r} is not allowed: expected a table of environment settings")
-        env_known = {f.name for f in dataclasses.fields(EnvConfig)}
+        env_known = {f.name for f in dataclasses.fields(EnvConfig)} - {"given"}
         env_unknown = sorted(set(env) - env_known)
         if env_unknown:
             raise ParameterError(f"unknown env key {env_unknown[0]!r}: expected one of {', '.join(sorted(env_known))}")
@@ -335,14 +464,51 @@ class ExperimentConfig:
         return dataclasses.replace(self, **changes)
 
 
+def describe(config: ExperimentConfig) -> str:
+    """What would run for a configuration, as text: the world's arguments with their defaults and the values
+    given, its spaces, how the agents read its observations and rewards, its horizon, and the agent's resolved
+    parameters (highway-env's ``default_config()``, for any world)."""
+    env = config.env
+    facts = env.facts()
+    given = env.arguments()
+    cls, env_id = environments.entry(env.kind)
+    lines = [f"env: {env.kind} (class {environments.class_path(cls)}{f', id {env_id}' if env_id else ''})"]
+    lines.append("arguments (* given here; the others at their defaults), with the value the world runs with:")
+    made = environments.make(env.kind, given)
+    try:
+        for name in sorted(environments.parameters(env.kind) - {"render_mode"}):
+            value = given[name] if name in given else getattr(made.unwrapped, name, env.argument(name))
+            lines.append(f"  {'*' if name in given else ' '} {name} = {value!r}")
+    finally:
+        made.close()
+    width = environments.flat_space(env.kind, facts.observation).shape[0]
+    lines.append(f"observation: {facts.observation} -> {width} values in [0, 1] for the agents")
+    if env.obs_bounds is not None:
+        lines.append(
+            "  scaled by the bounds (low, high) of each entry: " + ", ".join(f"{a:g}:{b:g}" for a, b in env.obs_bounds)
+        )
+    lines.append(f"action: {facts.action}")
+    declared = env.learned_reward_range()
+    source = "given" if env.reward_range else "declared by the environment" if facts.reward_range else "the default"
+    lines.append(f"reward range: {list(declared or (0.0, 1.0))} ({source}; TD-FALCON learns (r - low) / (high - low))")
+    limit = environments.facts_horizon(env.kind, env._key())
+    lines.append(f"horizon: {limit if limit else 'none stated (no max_steps, no max_episode_steps)'}")
+    lines.append(f"agent {config.agent}, with the parameters it would run with:")
+    lines += [f"    {key} = {value!r}" for key, value in config.resolved.items()]
+    return "\n".join(lines)
+
+
 #: the default of every plain field of ExperimentConfig, read without making one (the command line's help)
 EXPERIMENT_DEFAULTS = MappingProxyType(
     {f.name: f.default for f in dataclasses.fields(ExperimentConfig) if f.default is not dataclasses.MISSING}
 )
 
 
-def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules: bool = False) -> dict:
-    """Every parameter value the agent will run with (its preset expanded), refusing unknown ones.
+def resolved_params(
+    agent: str, params: Mapping[str, Any], env: EnvConfig, rules: bool = False, trials: int | None = None
+) -> dict:
+    """Every parameter value the agent will run with (its preset expanded, its exploration fitted to ``trials``),
+    refusing unknown ones.
 
     For the ``paper`` and ``reference`` presets the lab adds what the paper's state layout
     implies on this task: the five sonar readings complement-coded, the bearing not.
@@ -371,23 +537,31 @@ def resolved_params(agent: str, params: Mapping[str, Any], env: EnvConfig, rules
     selection = "direct" if agent == "da" else "enumerate"
     continuous = env.steering
     named = values.pop("preset", None)
-    chosen = world_preset(env) if named is None and agent == "da" else None
-    preset = named or chosen or default_preset(selection, continuous)
-    world = world_values(env) if named is None and agent == "da" else {}
-    if rules and named is None and agent == "da":  # starting from rules: hold them (the knowledge preset's values)
-        world = {**world, **preset_values("knowledge")}
-        world.pop("loop_break", None)  # measured with the knowledge preset: no gain (docs/method.md)
+    preset = named or (world_preset(env, rules) if agent == "da" else None) or default_preset(selection, continuous)
+    world = world_values(env, preset, rules) if named is None and agent == "da" else {}
     task = TASK_VALUES.get(preset, {}) if env.family is not None else {}  # the minefield's sonar, where it has one
-    merged = {**preset_values(preset), **task, **world, **values}
-    resolved = FalconParameters.build({}, merged)
+    declared = env.learned_reward_range()
+    mapped = {"reward_range": declared} if declared is not None else {}  # the world's rewards into [0, 1]
+    merged = {**task, **world, **mapped, **values}
+    resolved = FalconParameters.build(preset_values(preset), merged)
     resolved.check_mode(selection, continuous)
+    if trials is not None:
+        resolved = resolved.planned(trials)  # epsilon reaches its floor after exploration_fraction of the trials
     return {"preset": preset, **resolved.to_dict()}
 
 
-def world_preset(env: EnvConfig) -> str | None:
-    """The preset DA runs by default in this world where one was measured best there (None: the library's
-    default): ``noisy`` in the grid world under sonar noise."""
-    return "noisy" if sonar_noise(env) and env.family == "discrete" else None
+def world_preset(env: EnvConfig, rules: bool = False) -> str | None:
+    """The preset DA runs by default in this world: the world preset measured best there (None: the library's
+    default). The grid world: ``grid`` on clean sonar, ``grid-map`` behind the map filter, ``noisy`` under
+    sonar noise otherwise; the continuous world: ``steering`` with a continuous action, ``moves`` with the
+    five moves. Starting from rules on the clean grid: ``knowledge`` (its loop breaking measured no gain)."""
+    if env.family == "discrete":
+        if not sonar_noise(env):
+            return "knowledge" if rules else "grid"
+        return "grid-map" if env.argument("sonar_filter") == "map" and not rules else "noisy"
+    if env.family == "continuous":
+        return "steering" if env.steering else "moves"
+    return "knowledge" if rules else None
 
 
 def sonar_noise(env: EnvConfig) -> bool:
@@ -398,28 +572,19 @@ def sonar_noise(env: EnvConfig) -> bool:
     return any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(noise or ""))
 
 
-LOOP_RUN = 3  # the grid world's loop_break: chosen on seed group 0 by its worst run, confirmed on groups 4-6
-
-
-def world_values(env: EnvConfig) -> dict:
-    """What the lab adds to DA's default in each world: the best arm measured there.
-
-    In the grid world on clean sonar, loops broken at decision time: a decision that repeats a run of
-    ``LOOP_RUN`` (state, action) pairs of its episode takes a random other move (``loop_break``). With the
-    steering action, random steering takes one of as many values as the world has sonar
-    rays, so that what is explored is what the sensor measured (the library's ``explore_lattice``;
-    the number comes from the world), and the two-sided bound of the Q update. With the five
-    moves, containment 0.99 and verification (margin 0.4) whose look-ups read only the boxes that
-    contain the state.
-    """
-    if env.family == "discrete":  # where exact states repeat: clean sonar, or behind the map filter
-        repeats = not sonar_noise(env) or env.argument("sonar_filter") == "map"
-        return {"loop_break": LOOP_RUN} if repeats else {}
-    if env.family != "continuous":
-        return {}
-    if env.steering:
-        return {"explore_lattice": env.argument("sonar_rays") or 5, "bound": "both"}
-    return {"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}
+def world_values(env: EnvConfig, preset: str, rules: bool) -> dict:
+    """What the lab adds to its world preset, each a value that the world itself decides, recorded in
+    ``resolved_params``: the steering lattice of a sonar of other than five rays (one value a ray, so that
+    what is explored is what the sensor measured), and, starting from rules where the world's preset is
+    not ``knowledge``, the knowledge preset's hold of the rules."""
+    values: dict = {}
+    if preset == "steering" and (env.argument("sonar_rays") or 5) != 5:
+        values["explore_lattice"] = env.argument("sonar_rays")
+    if rules and preset != "knowledge":
+        values.update({k: v for k, v in preset_values("knowledge").items()})
+    if rules and preset in ("grid", "grid-map"):
+        values["loop_break"] = None  # measured with the knowledge preset: no gain
+    return values
 
 
 def load_toml(path: str | Path, option: str = "--config") -> dict:

@@ -9,8 +9,7 @@ from tqdm import tqdm
 
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.factories import make_env
-from physics_minefield.lab.recording import VideoSettings, record_video
+from physics_minefield.lab.recording import VideoSettings, record_video, video_env
 from physics_minefield.lab.run_report import files_and_next_steps, settings
 from physics_minefield.lab.stats import across_runs, blocks
 from physics_minefield.lab.storage import (
@@ -73,7 +72,7 @@ def demo(
         )
     text = "\n".join(lines)
     if video:
-        env = make_env(config)
+        env = video_env(config)
         info = record_video(
             agent,
             env,
@@ -88,7 +87,13 @@ def demo(
     report += ["## The learning curve", ""]
     report += ["```", text, "```", "", COLUMNS_LEGEND, "", "![learning curve](learning_curve.png)"]
     if video:
-        report += ["", "## Greedy episodes", "", f"`episodes.mp4`: {episodes} greedy episodes on fresh fields."]
+        report += [
+            "",
+            "## Greedy episodes",
+            "",
+            f"`episodes.mp4`: {episodes} greedy episodes on fresh fields, one after another (what a frame shows: "
+            "How to read the pictures, below).",
+        ]
     atomic_write_text(folder / "demo.md", "\n".join(report) + "\n")  # written first: the file list names it
     report += ["", *files_and_next_steps(folder, folder / "agent.npz")]
     atomic_write_text(folder / "demo.md", "\n".join(report) + "\n")

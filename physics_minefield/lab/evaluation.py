@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from falcon_core import Agent
+from physics_minefield.lab import world_errors
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_env
 from physics_minefield.lab.rollout import play
@@ -30,11 +31,11 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
     saved = agent.rng.bit_generator.state
     wins = agent.wins.copy() if hasattr(agent, "wins") else None
     records, explored, decision_ns, decisions = [], 0, 0, 0
-    obs, info = env.reset(seed=seed)
+    obs, info = world_errors.reset(env, seed=seed)
     try:
         for index in range(episodes):
             if index:
-                obs, info = env.reset()
+                obs, info = world_errors.reset(env)
             episode = play(agent, env, obs, info, learn=False, explore=False)
             decision_ns += episode.agent_ns
             decisions += episode.decisions
@@ -44,6 +45,7 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
                     "outcome": episode.outcome,
                     "steps": episode.info.get("steps", episode.decisions),
                     "shortest_distance": episode.info.get("shortest_distance", ""),
+                    "return": episode.reward,
                 }
             )
     finally:
@@ -56,5 +58,6 @@ def greedy_evaluation(agent: Agent, config: ExperimentConfig, episodes: int, see
         **{k: outcomes.count(k) / episodes for k in OUTCOMES},
         "normalized_steps": normalized_steps(records),
         "us_decision": decision_ns / 1000 / max(decisions, 1),
+        "return": float(np.mean([r["return"] for r in records])) if records else 0.0,  # in the world's own units
         "explored": explored,
     }

@@ -6,9 +6,11 @@ Every run draws its seeds from ``(config.seed, run)``, so its result is the same
 
 from __future__ import annotations
 
+import _thread
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -43,6 +45,11 @@ class Execution:
     def __post_init__(self) -> None:
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
             raise ParameterError(f"workers={self.workers!r} is not allowed: expected an integer >= 1")
+        if isinstance(self.dask, str) and not self.dask.strip():  # an empty address would run locally, unsaid
+            raise ParameterError(
+                f"dask={self.dask!r} is not allowed: expected the address of a Dask scheduler like tcp://HOST:8786, "
+                "or no --dask to run locally"
+            )
 
 
 def _watch_parent(parent: int) -> None:
@@ -164,5 +171,54 @@ class Executor:
 
 
 def raise_stop(signum: int, frame: object) -> None:
-    """A SIGTERM handler: stop as Ctrl-C does, so that what is being written is cleaned up on the way out."""
+    """A SIGTERM handler: stop as Ctrl-C does, so that what is being written is cleaned up on the way out.
+
+    A handler runs between any two bytecodes of the main thread, so the stop may be raised where an exception is
+    not propagated: in a weakref callback, a ``__del__``, a garbage collection. Python would print it there as an
+    "Exception ignored" traceback and go on as if no signal had come; the hook that prints those takes the stop
+    instead and raises it again a moment later, wherever the main thread then is. A SIGTERM that comes while a
+    stop or a Ctrl-C is already on its way out (being handled, its cleanup running) adds nothing.
+    """
+    if _stopping():
+        return
+    _take_lost_stops()
     raise StopRequested(signum)
+
+
+def _stopping() -> bool:
+    """Whether the exception being handled where the main thread is, or one it arose from, is a stop."""
+    error, seen = sys.exc_info()[1], set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, (StopRequested, KeyboardInterrupt)):
+            return True
+        seen.add(id(error))
+        error = error.__context__
+    return False
+
+
+def _take_lost_stops() -> None:
+    """Make ``sys.unraisablehook`` (the printer of exceptions raised where they cannot propagate) raise a stop again
+    instead of printing it; any other exception goes on to the hook that was there."""
+    printer = sys.unraisablehook
+    if getattr(printer, "takes_stops", False):
+        return
+
+    def hook(unraisable: object) -> None:
+        stop = getattr(unraisable, "exc_value", None)
+        if not isinstance(stop, StopRequested):
+            printer(unraisable)
+            return
+        try:
+            threading.Thread(target=_raise_again, args=(stop.signum,), daemon=True).start()
+        except StopRequested:  # raised again before this hook returned: once more, from outside it
+            threading.Thread(target=_raise_again, args=(stop.signum,), daemon=True).start()
+
+    hook.takes_stops = True  # type: ignore[attr-defined]
+    sys.unraisablehook = hook
+
+
+def _raise_again(signum: int) -> None:
+    """In a thread of its own: the signal ``signum`` once more in the main thread, once the hook has returned (does
+    nothing when its handler is no longer Python's, the command having ended)."""
+    time.sleep(0.01)
+    _thread.interrupt_main(signum)

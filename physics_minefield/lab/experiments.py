@@ -10,9 +10,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from falcon_core import ParameterError
+from physics_minefield.lab import environments
 from physics_minefield.lab.config import DEEP_BASELINES, ExperimentConfig
 from physics_minefield.lab.executors import Execution, Executor
-from physics_minefield.lab.results import FolderLock, finished_runs, prepare_out, write_summaries
+from physics_minefield.lab.results import FolderLock, discard_if_empty, finished_runs, prepare_out, write_summaries
 from physics_minefield.lab.run import execute_run
 from physics_minefield.lab.storage import atomic_write_bytes, atomic_write_csv, atomic_write_json, check_writable
 from physics_minefield.lab.trials import TRIAL_COLUMNS
@@ -27,27 +28,45 @@ def run_many(experiments: dict[str, tuple[ExperimentConfig, Path]], execution: E
     """
     for config, _ in experiments.values():
         preflight(config)
+    made = {label: not Path(out).exists() for label, (_, out) in experiments.items()}
     with Executor(execution) as executor, ExitStack() as locks:
-        tasks = []
-        for label, (config, out) in experiments.items():
-            locks.enter_context(FolderLock(check_writable(out)))
-            folder = prepare_out(config, out, execution.force)
-            done = finished_runs(folder, config)
-            if done and execution.progress:
-                print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
-            tasks += [(label, (config, r)) for r in range(config.runs) if r not in done]
+        tasks, prepared = [], []
+        try:
+            for label, (config, out) in experiments.items():
+                locks.enter_context(FolderLock(check_writable(out)))
+                folder = prepare_out(config, out, execution.force)
+                prepared.append(label)
+                done = finished_runs(folder, config)
+                if done and execution.progress:
+                    print(f"{label}: runs {done} finished before, skipped", file=sys.stderr)
+                if not done and execution.progress and not environments.is_stock(config.env.kind):
+                    found = environments.checked(config.env.kind, config.env._key())  # before its first run
+                    if found:
+                        print(f"note: {found}", file=sys.stderr)
+                tasks += [(label, (config, r)) for r in range(config.runs) if r not in done]
+            return _execute(experiments, executor, tasks, execution.progress)
+        except Exception as error:  # a run failed: keep what finished, leave nothing that blocks the rerun
+            kept = [discard_if_empty(Path(experiments[label][1]), made[label]) for label in prepared]
+            if kept:
+                error.add_note("; ".join(kept))
+            raise
 
-        hide = not execution.progress or not tasks
-        with tqdm(total=len(tasks), desc="runs", unit="run", disable=hide, file=sys.stderr) as bar:
-            for label, result in executor.map(execute_run, tasks):
-                folder = Path(experiments[label][1])
-                atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
-                if result.evaluation is not None:
-                    atomic_write_json(folder / "runs" / f"eval{result.run}.json", result.evaluation)
-                atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
-                bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
-                bar.update(1)
-        return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
+
+def _execute(
+    experiments: dict[str, tuple[ExperimentConfig, Path]], executor: Executor, tasks: list, progress: bool
+) -> dict:
+    """Execute the runs ``tasks`` names, writing each one's files as it finishes, then every summary."""
+    hide = not progress or not tasks
+    with tqdm(total=len(tasks), desc="runs", unit="run", disable=hide, file=sys.stderr) as bar:
+        for label, result in executor.map(execute_run, tasks):
+            folder = Path(experiments[label][1])
+            atomic_write_bytes(folder / f"agent-run{result.run}.npz", result.agent_npz)
+            if result.evaluation is not None:
+                atomic_write_json(folder / "runs" / f"eval{result.run}.json", result.evaluation)
+            atomic_write_csv(folder / "runs" / f"run{result.run}.csv", TRIAL_COLUMNS, result.trials)
+            bar.set_postfix_str(f"{label} run {result.run}: {result.seconds:.0f}s")
+            bar.update(1)
+    return {label: write_summaries(config, Path(out)) for label, (config, out) in experiments.items()}
 
 
 def preflight(config: ExperimentConfig) -> None:

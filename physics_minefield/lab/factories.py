@@ -16,7 +16,7 @@ def make_env(config: ExperimentConfig) -> gym.Env:
 
 def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | BPQLearner:
     """The agent a configuration describes, sized for ``env`` (starting from its rules, when it has some)."""
-    state_dim = int(np.prod(env.observation_space.shape))  # flattened, as the lab's environments are
+    state_dim = gym.spaces.flatdim(env.observation_space)  # flattened, as the agents read it
     params = dict(config.resolved)
     if config.agent == "bp":
         return BPQLearner(state_dim, int(env.action_space.n), seed=seed, **params)

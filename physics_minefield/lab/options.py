@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import math
+import re
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -16,7 +18,12 @@ from render.scene import frame_size_problem
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (the usage is one --help away)."""
+    """An argument parser whose errors are one line (the usage is one --help away), and that reads a value
+    starting with a minus and a digit as a value (``--reward-range -1,0``): no option of ours looks like one."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -78,12 +85,20 @@ def triple(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
+#: the most seed groups one command runs (every group is the whole experiment once more)
+MAX_GROUPS = 10_000
+
+
 def groups(text: str) -> tuple[int, ...]:
-    """``N`` (groups 0 to N-1), or a list of groups and ranges such as ``1,2`` or ``3-3`` or ``1-3``."""
+    """``N`` (groups 0 to N-1), or a list of groups and ranges such as ``1,2`` or ``3-3`` or ``1-3``; at most
+    ``MAX_GROUPS`` groups."""
     bad = f"{text!r} is not allowed: expected N (groups 0..N-1), or groups and ranges like 1,2 or 3-3"
+    many = f"{text!r} is not allowed: expected at most {MAX_GROUPS} seed groups (each runs the whole experiment)"
     if text.strip().isdigit():
         if int(text) < 1:
             raise argparse.ArgumentTypeError(bad)
+        if int(text) > MAX_GROUPS:
+            raise argparse.ArgumentTypeError(many)
         return tuple(range(int(text)))
     values: list[int] = []
     try:
@@ -92,6 +107,8 @@ def groups(text: str) -> tuple[int, ...]:
             first, last = int(low), int(high or low)
             if last < first:
                 raise argparse.ArgumentTypeError(f"{text!r} is not allowed: the range {part!r} runs downward")
+            if len(values) + last - first + 1 > MAX_GROUPS:  # refused before the list is built
+                raise argparse.ArgumentTypeError(many)
             values += range(first, last + 1)
     except ValueError:
         raise argparse.ArgumentTypeError(bad) from None
@@ -136,7 +153,7 @@ def param(text: str) -> tuple[str, object]:
 
 def env_arg(text: str) -> tuple[str, object]:
     """``KEY=VALUE``: an argument of the environment's constructor; VALUE read as a Python literal (a number,
-    true/false, none, a list) where it is one, else as a word."""
+    true/false, none, nan, inf, a list) where it is one, else as a word."""
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key.isidentifier():
@@ -146,16 +163,63 @@ def env_arg(text: str) -> tuple[str, object]:
         return key, lowered == "true"
     if lowered == "none":
         return key, None
+    if lowered.lstrip("+-") in ("nan", "inf", "infinity"):  # numbers that are no Python literal
+        return key, float(lowered)
     try:
         return key, ast.literal_eval(value)
     except (ValueError, SyntaxError):
         return key, value
 
 
+class EnvArgs(argparse.Action):
+    """The action of ``--env-arg``: the (KEY, VALUE) pairs in their order, refusing a KEY given twice (the last
+    would win unsaid)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any, flag: Any = None):
+        given = list(getattr(namespace, self.dest, None) or [])
+        key, value = values
+        before = [v for k, v in given if k == key]
+        if before:
+            parser.error(
+                f"{flag} {key}={value!r} is not allowed: {key} is given already ({key}={before[0]!r}); expected "
+                "each argument of the environment once"
+            )
+        setattr(namespace, self.dest, [*given, values])
+
+
 # ------------------------------------------------------------------------------- options from fields
+def pair(text: str) -> tuple[float, float]:
+    """An argument type: ``LO,HI``, two numbers with LO < HI (a range of rewards)."""
+    try:
+        low, high = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected LO,HI such as -1,0") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected LO,HI, two finite numbers with LO < HI")
+    return low, high
+
+
+def bounds(text: str) -> list:
+    """An argument type: ``LO:HI`` (every unbounded observation entry), or ``LO:HI,LO:HI,...`` (one an entry)."""
+    bad = f"{text!r} is not allowed: expected LO:HI, or LO:HI,LO:HI,... one an entry, each LO < HI"
+    try:
+        pairs = [tuple(float(v) for v in part.split(":")) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(bad) from None
+    if any(len(p) != 2 or not (math.isfinite(p[0]) and math.isfinite(p[1]) and p[0] < p[1]) for p in pairs):
+        raise argparse.ArgumentTypeError(bad)
+    return [list(p) for p in pairs]
+
+
+#: the argument types a field names in its ``parse`` metadata
+PARSERS = {"pair": pair, "bounds": bounds}
+
+
 def field_type(f: dataclasses.Field) -> Callable[[str], object]:
-    """The argument type of a generated option, read from the field's annotation (``int | str``: a whole
-    number, else the word, for the environment to check)."""
+    """The argument type of a generated option: the one its ``parse`` metadata names, else read from the field's
+    annotation (``int | str``: a whole number, else the word, for the environment to check)."""
+    if f.metadata.get("parse"):
+        return PARSERS[f.metadata["parse"]]
     kind = str(f.type)
     if "bool" in kind:
         return boolean
@@ -186,7 +250,10 @@ def add_field_options(
         kwargs: dict = {"dest": f.name, "help": text}
         if not unset:
             kwargs["default"] = f.default
-        if f.metadata["choices"]:
+        if f.metadata.get("parse") == "modules":
+            kwargs.update(action="append", metavar="MODULE")
+            kwargs["help"] = f.metadata["help"]
+        elif f.metadata["choices"]:
             kwargs["choices"] = f.metadata["choices"]
         else:
             kwargs.update(type=field_type(f), metavar=name.upper().replace("-", "_"))
@@ -258,7 +325,7 @@ def env_options(
         group.add_argument(
             "--env-arg",
             type=env_arg,
-            action="append",
+            action=EnvArgs,
             default=[],
             metavar="KEY=VALUE",
             help="an argument of the environment's own constructor, e.g. current=0.3 (repeatable; [env.kwargs] "

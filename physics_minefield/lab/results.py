@@ -62,7 +62,9 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     folder = check_writable(out)
     existing = folder / "config.json"
     rules_from = agents_digest(config.rules_from) if config.rules_from else None
-    variant = variant_source(config.env.kind)
+    variant = variant_source(config.env.kind, config.env.imports)
+    if existing.exists() and not holds_results(folder):
+        existing.unlink()  # a configuration without results (a run that failed before any finished): taken over
     if existing.exists():
         stored, made_by, read = _read_config(existing)
         # fill fields and parameters added since with today's defaults (a new one at its default changes
@@ -98,6 +100,28 @@ def prepare_out(config: ExperimentConfig, out: str | Path, force: bool = False) 
     return folder
 
 
+def holds_results(folder: Path) -> bool:
+    """Whether a results folder holds any result: a run's trial table, agent or evaluation, or a summary."""
+    patterns = ("agent-run*.npz", "runs/run*.csv", "runs/eval*.json", "trials.csv", "summary.json")
+    return any(next(folder.glob(pattern), None) is not None for pattern in patterns)
+
+
+def discard_if_empty(folder: Path, made: bool) -> str:
+    """After a command failed: remove what it wrote into ``folder`` when no result is there (the folder itself
+    when the command made it); returns what is left, for the message."""
+    if holds_results(folder):
+        return f"the runs that had finished are kept in {folder}"
+    (folder / "config.json").unlink(missing_ok=True)
+    runs = folder / "runs"
+    if runs.is_dir() and not any(runs.iterdir()):
+        runs.rmdir()
+    if made and folder.is_dir() and {p.name for p in folder.iterdir()} <= {FolderLock.NAME}:
+        (folder / FolderLock.NAME).unlink(missing_ok=True)  # this command's own lock: it is leaving
+        folder.rmdir()
+        return f"{folder} was removed (it held no results)"
+    return f"{folder} holds no results: the same command runs afresh"
+
+
 def _read_config(path: Path) -> tuple[dict, dict, ExperimentConfig]:
     """The stored configuration, the source provenance of a results folder and the configuration as it reads
     today; refuses a file it cannot read."""
@@ -119,7 +143,9 @@ def _read_config(path: Path) -> tuple[dict, dict, ExperimentConfig]:
 def _variant(variant: dict | None) -> str:
     if not variant:
         return "the package's own environment"
-    return f"{variant.get('class')} from {variant.get('files')}, sources {str(variant.get('sha256'))[:12]}"
+    files = variant.get("files")
+    named = ", ".join(Path(f).name for f in files) if isinstance(files, list) else files
+    return f"{variant.get('class') or 'modules'} from {named}, sources {str(variant.get('sha256'))[:12]}"
 
 
 def _describe(made_by: dict) -> str:
@@ -258,14 +284,17 @@ def write_summaries(config: ExperimentConfig, folder: Path) -> dict:
         "config": config.to_dict(),
         "versions": versions(),
         "source": source(),
-        "variant": variant_source(config.env.kind),
+        "variant": variant_source(config.env.kind, config.env.imports),
         "blocks": across_runs(per_run_blocks),
         "late_trials": min(config.trials, LATE_TRIALS),
         "late_success_per_run": [round(s["success"], 4) for s in late],
         "late_nodes_per_run": [s["nodes"] for s in late],
         "trials_to_90_per_run": [trials_to(trials, 0.9, config.block) for trials in per_run],
         "greedy_per_run": evaluations,
-        "greedy": {k: interval([e[k] for e in evaluations]) for k in ("success", "mine", "timeout", "us_decision")},
+        "greedy": {
+            k: interval([e[k] for e in evaluations if k in e])  # "return": since version 0.5
+            for k in ("success", "mine", "timeout", "us_decision", "return")
+        },
         "late": {
             k: interval([s[k] for s in late])
             for k in ("success", "normalized_steps", "nodes", "us_cycle", "us_agent", "return")

@@ -17,6 +17,7 @@ from falcon_core import Decision
 from falcon_core.agent import Agent
 from physics_minefield.lab.environments import outcome
 from physics_minefield.lab.factories import to_env_action
+from physics_minefield.lab.world_errors import step_error
 
 
 @dataclass
@@ -32,8 +33,10 @@ class Episode:
     explored: int  # of which explored (a random action)
 
 
-#: called after every environment step with the action taken, the decision behind it and the step's info
-StepHook = Callable[[object, Decision, dict], None]
+#: called after every environment step with the action taken, the decision behind it and the step's info; a true
+#: return stops the episode there (``play`` returns it as "cut")
+StepHook = Callable[[object, Decision, dict], bool | None]
+CUT = "cut"  # the outcome of an episode stopped before it ended (a step budget spent, or a hook's stop)
 
 
 def play(
@@ -45,11 +48,13 @@ def play(
     learn: bool = True,
     explore: bool = True,
     after_step: StepHook | None = None,
+    steps: int | None = None,
 ) -> Episode:
     """Play one episode from ``obs`` and ``info`` (just after a reset); learn every transition if ``learn``.
 
     A time-out is passed to ``learn`` as ``truncated`` with the next state's true mask, so the
-    agent's own ``timeout`` setting decides whether it ends the episode.
+    agent's own ``timeout`` setting decides whether it ends the episode. After ``steps`` steps (or when
+    ``after_step`` returns True) the episode stops where it is, its outcome "cut".
     """
     begin = getattr(agent, "begin_episode", None)  # an agent with a memory of the episode starts it afresh
     if begin is not None:
@@ -60,13 +65,19 @@ def play(
     agent_ns = cycle_ns = clock() - t0
     decision, decisions, explored = agent.last_decision, 1, int(agent.last_decision.explored)
     total = 0.0
+    result = None
     while True:
         t1 = clock()
-        next_obs, reward, terminated, truncated, info = env.step(to_env_action(env, action))
-        t2 = clock()
-        total += float(reward)
-        done = terminated or truncated
-        next_mask = None if terminated else info.get("action_mask")  # a time-out keeps its true mask
+        env_action = to_env_action(env, action)
+        try:  # the step is user code: what it raises, or a return that breaks Gymnasium's API, is one line
+            result = env.step(env_action)
+            next_obs, reward, terminated, truncated, info = result
+            t2 = clock()
+            total += float(reward)
+            done = terminated or truncated
+            next_mask = None if terminated else info.get("action_mask")  # a time-out keeps its true mask
+        except Exception as error:  # with what the step returned when the error is this frame's own (reading it)
+            raise step_error(error, env, result if error.__traceback__.tb_next is None else None) from None
         next_action = None
         if learn:
             agent.learn(obs, action, reward, next_obs, terminated, next_mask, truncated=truncated)
@@ -75,10 +86,11 @@ def play(
         t3 = clock()
         agent_ns += t3 - t2
         cycle_ns += t3 - t1
-        if after_step is not None:  # the environment is as the step left it: acting and learning do not touch it
-            after_step(action, decision, info)
+        stop = after_step is not None and after_step(action, decision, info)  # the environment as the step left it
         if done:
             return Episode(info, outcome(info, terminated, truncated), total, agent_ns, cycle_ns, decisions, explored)
+        if stop or decisions == steps:
+            return Episode(info, CUT, total, agent_ns, cycle_ns, decisions, explored)
         decisions += 1
         decision = agent.last_decision
         explored += int(decision.explored)

@@ -44,7 +44,8 @@ def write_run_report(folder: str | os.PathLike) -> Path:
         measure,
         root / "learning_curve.png",
         "success rate (%)" if measure == "success" else "return per trial",
-        f"{label}: {measure} per block of {config.block} trials (mean over {config.runs} runs, 95% band)",
+        f"{label}: {measure} per block of {config.block} trials "
+        + (f"(mean over {config.runs} runs, 95% band)" if config.runs > 1 else "(one run)"),
         percent=measure == "success",
     )
     task = "the minefield" if config.env.kind in WORLDS else f"`{config.env.kind}`"
@@ -130,6 +131,13 @@ def files_and_next_steps(root: Path, agent: Path) -> list[str]:
     """Markdown sections: a link to every file of the folder, what the drawings show, and the commands to try
     next with ``agent`` (a saved agent of the folder)."""
     names = sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file() and _listed(p, root))
+    if agent.name.startswith("agent-run"):  # a train folder: rules_from reads its agent-run{r}.npz
+        start = f'`rules_from = "{agent.parent}"` in a `--config` TOML file'
+    else:
+        start = (
+            '`rules_from = "FOLDER"` in a `--config` TOML file, FOLDER a `minefield train` results folder (run r '
+            "starts from the rules of its agent-run{r}.npz)"
+        )
     return [
         "## Files",
         "",
@@ -147,8 +155,7 @@ def files_and_next_steps(root: Path, agent: Path) -> list[str]:
         "`minefield noise-sweep --out sweep`",
         "- continuous motion: `minefield train --env continuous --out steering`",
         "- held-out seed groups: `minefield train --runs 10 --seed-groups 1-3 --out held-out`",
-        f"- its rules, read out: `minefield explain {agent}`; a new run that starts from them: "
-        f'`rules_from = "{agent.parent}"` in a `--config` TOML file',
+        f"- its rules, read out: `minefield explain {agent}`; a new run that starts from them: " + start,
     ]
 
 

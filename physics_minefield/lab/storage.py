@@ -15,7 +15,6 @@ import sys
 import tempfile
 from collections.abc import Iterable, Sequence
 from importlib import metadata
-from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 
 from falcon_core import ParameterError
@@ -82,23 +81,21 @@ SOURCE_PACKAGES = ("falcon_core", "physics_minefield", "render")
 def source() -> dict:
     """Which code made a result: a SHA-256 of the packages' sources and, in a git checkout, the revision.
 
-    The hash covers every ``.py`` and ``.pyx`` file of the three packages and their compiled extension
-    modules (paths and contents: a wheel install ships the kernel compiled, without its source), so two
-    results with the same hash were made by the same code whatever the version number says.
+    The hash covers every ``.py``, ``.pyx`` and ``.pxd`` file of the three packages (paths and contents; the
+    wheel ships the Cython sources beside the modules compiled from them), and no build output: a reinstall of
+    the same sources, with or without an extra, hashes the same, so its results resume.
     """
     digest = hashlib.sha256()
     roots = [Path(importlib.import_module(name).__file__).parent for name in SOURCE_PACKAGES]
     for root in roots:
-        for path in sorted(p for p in root.rglob("*") if _is_code(p) and "__pycache__" not in p.parts):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts):
             digest.update(f"{root.name}/{path.relative_to(root).as_posix()}\0".encode())
             digest.update(path.read_bytes())
             digest.update(b"\0")
     return {"sha256": digest.hexdigest(), **_git_revision(roots[0].parent)}
 
 
-def _is_code(path: Path) -> bool:
-    """A file that makes results: Python source, Cython source, or a compiled extension module."""
-    return path.suffix in (".py", ".pyx") or any(path.name.endswith(end) for end in EXTENSION_SUFFIXES)
+SOURCE_SUFFIXES = (".py", ".pyx", ".pxd")  # the files a package's results are made by
 
 
 def agents_digest(folder: str | os.PathLike) -> str:

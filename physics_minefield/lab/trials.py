@@ -12,6 +12,7 @@ import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon, load_agent
 from falcon_core.io import AgentFileError
+from physics_minefield.lab import world_errors
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.factories import make_agent, make_env
 from physics_minefield.lab.rollout import Episode, play
@@ -89,7 +90,7 @@ def play_stage(
     """
     env_seed, agent_seed = run_seeds(config.seed, run, config.seed_group)
     env = make_env(config)
-    obs, info = env.reset(seed=env_seed)
+    obs, info = world_errors.reset(env, seed=env_seed)
     start = 0
     if resume is not None:
         agent, start = resume.restore(env), resume.trial
@@ -100,7 +101,7 @@ def play_stage(
     records = []
     for trial in range(start, config.trials if stop is None else min(stop, config.trials)):
         if trial:
-            obs, info = env.reset()
+            obs, info = world_errors.reset(env)
         episode = play(agent, env, obs, info)
         records.append(trial_record(run, trial + 1, episode, agent.n_nodes, agent.epsilon))
         agent.exploration.step()

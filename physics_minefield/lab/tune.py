@@ -167,7 +167,7 @@ class Objective:
 def with_values(base: ExperimentConfig, values: Mapping[str, object]) -> ExperimentConfig:
     """``base`` with the sampled values set (agent parameters, one channel of a triple, or ``env.FIELD``)."""
     params = dict(base.params)
-    env = dataclasses.asdict(base.env)
+    env = base.env.to_dict()
     triples = dict(base.resolved)
     for name, value in values.items():
         match = _TRIPLE.match(name)

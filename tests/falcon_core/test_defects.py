@@ -131,7 +131,7 @@ def test_learn_ignores_the_next_mask_at_a_terminal_step(backend):
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_every_preset_runs_on_a_three_value_state(preset):
     """Presets know no task: nothing in them assumes the minefield's 13 values."""
-    kwargs = {"action_dim": 1} if preset == "continuous" else {"n_actions": 2}
+    kwargs = {"action_dim": 1} if preset in ("continuous", "steering") else {"n_actions": 2}
     agent = TDFalcon(3, seed=0, preset=preset, **kwargs)
     state = np.array([0.2, 0.5, 0.9])
     action = agent.act(state)

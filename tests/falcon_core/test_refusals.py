@@ -134,3 +134,35 @@ def test_a_damaged_bp_archive_is_an_agent_file_error(tmp_path, arrays):
     path = rewrite(tmp_path / "bp.npz", tmp_path / "damaged.npz", arrays=arrays)
     with pytest.raises(AgentFileError, match="'w1'"):
         load_agent(path)
+
+
+@pytest.mark.parametrize("seed", [-1, "a", 1.5, True], ids=["negative", "string", "float", "bool"])
+@pytest.mark.parametrize("make", [lambda s: TDFalcon(13, n_actions=5, seed=s), lambda s: BPQLearner(13, 5, seed=s)])
+def test_a_seed_numpy_cannot_take_is_refused_naming_the_seed(make, seed):
+    with pytest.raises(ParameterError, match=r"^seed=.* is not allowed: expected an integer in \[0, inf\]$"):
+        make(seed)
+
+
+def test_a_hidden_layer_larger_than_the_memory_is_refused_naming_hidden_not_state_dim():
+    with pytest.raises(ParameterError, match="^hidden=1000000000 is not allowed: its arrays would take .* GiB"):
+        BPQLearner(13, 5, hidden=10**9)
+
+
+@pytest.mark.parametrize(
+    "make, weights", [(discrete, ("w0", "w1", "w2")), (lambda: BPQLearner(13, 5, seed=0), ("w1",))]
+)
+def test_an_archive_whose_weights_were_rewritten_as_integers_is_refused(tmp_path, make, weights):
+    agent = make()
+    for _ in range(20):
+        agent.learn(STATE, agent.act(STATE), 0.5, STATE, False)
+    agent.save(tmp_path / "agent.npz")
+
+    def as_integers(arrays):
+        for name in weights:
+            arrays[name] = arrays[name].astype(np.int64)  # 0 and 1: inside every bound the loader checks
+
+    path = rewrite(tmp_path / "agent.npz", tmp_path / "integers.npz", arrays=as_integers)
+    words = f"'{weights[0]}' holds int64 values, expected floating-point ones"
+    with pytest.raises(AgentFileError, match=words) as error:
+        load_agent(path)
+    assert str(path) in str(error.value) and "\n" not in str(error.value)

@@ -60,7 +60,7 @@ def test_a_hand_loop_and_the_lab_make_the_same_decisions_for_1000_steps(world):
 
 
 def test_the_world_decides_the_preset_and_rules_are_held():
-    assert agent_for(gym.make("Minefield-v0")).configuration.resolved["preset"] == "robust"
+    assert agent_for(gym.make("Minefield-v0")).configuration.resolved["preset"] == "grid"
     assert agent_for(gym.make("Minefield-v0", noise="sonar_gauss=0.5")).configuration.resolved["preset"] == "noisy"
     moves = agent_for(gym.make("MinefieldContinuous-v0", controller="moves")).configuration.resolved
     assert moves["containment"] == 0.99 and moves["lookup_containment"] is True

@@ -16,14 +16,20 @@ DOCS = Path(__file__).resolve().parents[2] / "docs"
 RECORD = tomllib.loads((DOCS / "defaults.toml").read_text())["world"]
 
 
+def values(agent_params: dict) -> dict:
+    """The values an agent runs with, whatever its preset is named (a world preset holds the measured arm's)."""
+    return {k: v for k, v in agent_params.items() if k != "preset"}
+
+
 @pytest.mark.parametrize("world", RECORD, ids=[w["name"] for w in RECORD])
 def test_the_lab_default_is_the_best_held_out_arm(world):
     env = EnvConfig(**world["env"])
     best = max(world["arm"], key=lambda arm: arm["late"])
-    assert resolved_params("da", best["params"], env) == resolved_params("da", {}, env), best["label"]
+    default = values(resolved_params("da", {}, env))
+    assert values(resolved_params("da", best["params"], env)) == default, best["label"]
     others = [arm for arm in world["arm"] if arm is not best]
     assert others, "a default is chosen against at least one other measured arm"
-    assert all(resolved_params("da", arm["params"], env) != resolved_params("da", {}, env) for arm in others)
+    assert all(values(resolved_params("da", arm["params"], env)) != default for arm in others)
 
 
 @pytest.mark.parametrize("world", RECORD, ids=[w["name"] for w in RECORD])

@@ -104,7 +104,7 @@ def test_config_records_the_resolved_preset_and_resume_sees_a_changed_one(tmp_pa
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved = json.loads((tmp_path / "config.json").read_text())
     resolved = saved["config"]["resolved_params"]
-    assert resolved["preset"] == "robust" and resolved["verify_margin"] is None and "rho" in resolved
+    assert resolved["preset"] == "grid" and resolved["verify_margin"] is None and "rho" in resolved
     resolved["verify_margin"] = 0.5  # as if the preset had other values when these runs were made
     (tmp_path / "config.json").write_text(json.dumps(saved))
     with pytest.raises(ConfigMismatchError):

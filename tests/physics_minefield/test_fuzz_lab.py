@@ -124,3 +124,78 @@ def test_a_random_toml_configuration_runs_or_is_refused_in_one_line_leaving_noth
         assert not out.exists(), f"a refused configuration left {sorted(p.name for p in out.iterdir())}"
     else:
         assert (out / "summary.json").exists()
+
+
+WORLD = """import gymnasium as gym
+import numpy as np
+
+
+class World(gym.Env):
+    observation_space = gym.spaces.Box(0.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def __init__(self):
+        {init}
+        self.calls, self.t = 0, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        obs = np.zeros(2, np.float32)
+        {reset}
+        return obs, {{}}
+
+    def step(self, action):
+        self.calls += 1
+        self.t += 1
+        obs, done = np.zeros(2, np.float32), self.t >= 10
+        {step}
+        return obs, 0.0, done, False, {{}}
+"""
+EXCEPTIONS = ["ValueError", "TypeError", "KeyError", "RuntimeError", "ZeroDivisionError", "AttributeError", "OSError"]
+#: returns that break Gymnasium's API, by the method that makes them
+BAD_RETURNS = {
+    "reset": ["return obs", "return (obs,)", "return obs, None", "return obs, {}, {}"],
+    "step": [
+        "return obs, 0.0, done, {}",
+        "return None",
+        "return obs, 0.0, done, False, []",
+        "return obs, 'x', done, False, {}",
+    ],
+}
+BREAKS = st.one_of(
+    st.tuples(
+        st.just("raise"),
+        st.sampled_from(["module", "init", "reset", "step"]),
+        st.sampled_from(EXCEPTIONS),
+        st.text(st.sampled_from("ab \n'\"{}:=\t"), max_size=12),
+        st.integers(1, 45),
+    ),
+    st.sampled_from([("return", method, text, "", 1) for method, texts in BAD_RETURNS.items() for text in texts]),
+)
+
+
+@fuzz(25)
+@given(BREAKS)
+def test_a_random_broken_world_is_refused_in_one_line_that_names_it(tmp_path_factory, broken):
+    """A world that raises a random exception with a random message (newlines too) at import, in its constructor,
+    at a random reset or step, or that returns what Gymnasium's API does not allow: exit 2 and one line, naming the
+    exception or the API and the user's file."""
+    how, method, kind, message, at = broken
+    statement = f"raise {kind}({message!r})" if how == "raise" else kind
+    if how == "raise" and method == "step":  # at a random step of the 50 the run takes
+        statement = f"if self.calls == {at}:\n            {statement}"
+    lines = {name: "pass" for name in ("init", "reset", "step")}
+    if method != "module":
+        lines[method] = statement
+    source = WORLD.format(**lines) + (f"\n{statement}\n" if method == "module" else "")
+    folder = tmp_path_factory.mktemp("world")
+    (folder / "fuzzed_world.py").write_text(source)
+    err = io.StringIO()
+    argv = ["train", "--env", f"{folder / 'fuzzed_world.py'}:World", "--trials", "5", "--evaluation-episodes", "0"]
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = run_main([*argv, "--quiet", "--out", str(folder / "out")])
+    lines = err.getvalue().strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("minefield: error: the environment"), err.getvalue()
+    assert "fuzzed_world.py, line " in lines[0], lines[0]
+    assert (kind in lines[0]) if how == "raise" else ("broke Gymnasium's API" in lines[0]), lines[0]

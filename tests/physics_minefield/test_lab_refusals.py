@@ -46,16 +46,22 @@ def test_a_truncated_agent_archive_is_not_a_finished_run(tmp_path):
     assert finished_runs(tmp_path, config) == [0, 1]
 
 
-def test_the_source_hash_covers_compiled_modules(tmp_path, monkeypatch):
+def test_the_source_hash_covers_sources_and_not_build_outputs(tmp_path, monkeypatch):
+    """A rebuild (a reinstall with an extra) changes the compiled modules, not the sources: the same hash, so its
+    results resume; an edit of a Cython declaration file changes it."""
     package = tmp_path / "made_here"
     package.mkdir()
     (package / "__init__.py").write_text("")
+    (package / "_kernel.pxd").write_text("cdef int n\n")
     module = package / "_kernel.cpython-311-x86_64-linux-gnu.so"
     module.write_bytes(b"compiled once")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(storage, "SOURCE_PACKAGES", ("made_here",))
     before = storage.source.__wrapped__()["sha256"]
-    module.write_bytes(b"compiled again")  # a wheel holds no .pyx: the compiled bytes are what runs
+    module.write_bytes(b"compiled again")
+    (package / "_kernel.c").write_text("/* generated again */")
+    assert storage.source.__wrapped__()["sha256"] == before
+    (package / "_kernel.pxd").write_text("cdef int m\n")
     assert storage.source.__wrapped__()["sha256"] != before
 
 

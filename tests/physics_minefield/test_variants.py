@@ -208,7 +208,7 @@ def test_changed_variant_code_is_refused_and_force_reruns(tmp_path, capsys):
     from physics_minefield.lab import environments
 
     environments.entry.cache_clear()
-    environments.spaces.cache_clear()
+    environments.facts.cache_clear()
     capsys.readouterr()
     assert run_main(args) == 2
     assert "other environment code" in capsys.readouterr().err
@@ -221,7 +221,7 @@ def test_changed_variant_code_is_refused_and_force_reruns(tmp_path, capsys):
     [
         ({"kind": "no_such_module:Env"}, "cannot import 'no_such_module'"),
         ({"kind": "gymnasium:NoSuchId-v9"}, "registers no Gymnasium id"),
-        ({"kind": CORRIDOR, "size": 20}, "pass the environment's own as --env-arg size=VALUE"),
+        ({"kind": CORRIDOR, "size": 20}, "Corridor takes no argument 'size'"),
         ({"kind": CORRIDOR, "kwargs": {"width": 3}}, "does not take the arguments"),
         ({"kind": "discrete", "kwargs": {"size": 8}}, "give it as --size"),
     ],
@@ -321,7 +321,7 @@ def test_a_named_harder_task_runs_by_its_id_with_the_world_s_values(tmp_path):
     args = ["train", "--env", "MinefieldVortex-v0", "--trials", "10", "--evaluation-episodes", "2", "--quiet"]
     assert run_main([*args, "--out", str(out)]) == 0
     assert json.loads((out / "config.json").read_text())["config"]["env"]["kind"] == "MinefieldVortex-v0"
-    assert run_main([*args, "--size", "8", "--out", str(tmp_path / "refused")]) == 2  # its arguments: --env-arg
+    assert EnvConfig(kind="MinefieldVortex-v0", size=8).to_dict()["kwargs"] == {"size": 8}  # an argument it takes
 
 
 class Tally(gym.Env):

@@ -1,9 +1,9 @@
-"""What DA runs when no preset is named: the library's default, plus what the lab knows of each world.
+"""What DA runs when no preset is named: the world preset of what the lab knows of each world.
 
-The grid world runs exactly ``TDFalcon(13, n_actions=5)`` (a hand-written loop and the lab get the
-same agent); the continuous world's steering adds an exploration lattice of as many values as the
-world has sonar rays and the two-sided bound, and its five moves add containment 0.99 and
-verification through containing boxes.
+The grid world runs exactly ``TDFalcon(13, n_actions=5, preset="grid")`` (the library's default with loops
+broken at decision time: a hand-written loop and the lab get the same agent); the continuous world's steering
+(``steering``) adds an exploration lattice of as many values as the world has sonar rays and the two-sided
+bound, and its five moves (``moves``) add containment 0.99 and verification through containing boxes.
 """
 
 import pytest
@@ -16,14 +16,15 @@ from physics_minefield.sensors import SONAR_OFFSETS
 
 def test_the_grid_world_runs_the_library_default_with_loops_broken_at_decision_time():
     lab = resolved_params("da", {}, EnvConfig())
-    assert lab == {"preset": "robust", **TDFalcon(13, n_actions=5, loop_break=3).params.to_dict()}
+    assert lab == {"preset": "grid", **TDFalcon(13, n_actions=5, loop_break=3).params.to_dict()}
+    assert TDFalcon(13, n_actions=5, preset="grid").params == TDFalcon(13, n_actions=5, loop_break=3).params
     assert TDFalcon(13, n_actions=5).params.loop_break is None  # the library's own default keeps no memory
 
 
 def test_steering_adds_a_lattice_of_the_ray_directions_and_the_two_sided_bound():
     lab = resolved_params("da", {}, EnvConfig(kind="continuous"))
     library = TDFalcon(6, action_dim=1).params.to_dict()
-    assert lab["preset"] == "continuous" and lab["explore_lattice"] == len(SONAR_OFFSETS) == 5
+    assert lab["preset"] == "steering" and lab["explore_lattice"] == len(SONAR_OFFSETS) == 5
     assert lab["bound"] == "both" and library["bound"] == "upper"
     changed = ("preset", "explore_lattice", "bound")
     assert {k: v for k, v in lab.items() if k not in changed} == {k: v for k, v in library.items() if k not in changed}
@@ -33,7 +34,7 @@ def test_the_five_moves_of_the_continuous_world_verify_through_containing_boxes(
     lab = resolved_params("da", {}, EnvConfig(kind="continuous", controller="moves"))
     library = TDFalcon(13, n_actions=5).params.to_dict()
     added = {"containment": 0.99, "verify_margin": 0.4, "lookup_containment": True}
-    assert lab == {"preset": "robust", **library, **added}
+    assert lab == {"preset": "moves", **library, **added}
     assert all(library[k] != v for k, v in added.items())
     config = ExperimentConfig(env=EnvConfig(kind="continuous", controller="moves"))
     agent = make_agent(config, 0, make_env(config))

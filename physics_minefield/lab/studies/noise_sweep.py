@@ -84,6 +84,12 @@ def noise_sweep(
     """
     if model not in MODELS:
         raise ParameterError(f"model={model!r} is not allowed: expected one of {', '.join(MODELS)}")
+    if not base.env.takes("noise"):
+        raise ParameterError(
+            f"env={base.env.kind!r} is not allowed in a noise sweep: it takes no noise argument, through which the "
+            "sweep sets each level (build the world on MinefieldEnv or MinefieldContinuousEnv, or give its "
+            "constructor a noise argument)"
+        )
     if protocol not in PROTOCOLS:
         raise ParameterError(f"protocol={protocol!r} is not allowed: expected one of {', '.join(PROTOCOLS)}")
     specs = {a: agent_spec(a) for a in agents}
