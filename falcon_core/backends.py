@@ -16,6 +16,7 @@ import numpy as np
 
 from falcon_core.agent import Decision
 from falcon_core.errors import ParameterError, check_choice
+from falcon_core.loops import LoopBreaker
 from falcon_core.node_arrays import NodeArrays
 from falcon_core.reference import Reference
 
@@ -71,6 +72,13 @@ def node_arrays(name: str) -> type:
     return NodeArrays if name == "numpy" else _node_arrays.NodeArrays
 
 
+def loop_memory(name: str, length: int) -> object:
+    """The episode memory of ``loop_break=length`` for the backend ``name`` ("compiled" or "numpy", as
+    ``resolve_backend`` gave it): the kernel's compiled ``LoopBreaker``, or ``falcon_core.loops.LoopBreaker``, the
+    reference it is tested against in lockstep (the same decisions and the same draws of the agent's Generator)."""
+    return LoopBreaker(length) if name == "numpy" else _falcon_kernel.LoopBreaker(length)
+
+
 def bp_kernel(state_dim: int, n_actions: int, params: object) -> object:
     """The BP baseline's compiled kernel for these sizes and ``BPParameters``."""
     if _bp_kernel is None:
@@ -116,6 +124,6 @@ def falcon_backend(agent: TDFalcon) -> FalconBackend:
         agent.params,
         direct,
     )
-    kernel.literal = agent.enumeration == "literal"
+    kernel.lookups.literal = agent.enumeration == "literal"
     kernel.attach(agent.art, agent.rng, agent.exploration, inputs)
     return kernel

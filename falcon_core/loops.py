@@ -7,6 +7,11 @@ decision that would close a run already taken is replaced by a random other vali
 tabu step, as in tabu search and Never Give Up's per-episode memory of novelty). ``L = 1``
 breaks at the first repeated pair; longer runs tell a cycle from a path through states that
 look alike (a local sensor gives different places the same reading).
+
+``LoopBreaker`` here is the reference, which the NumPy backend uses; the compiled backend takes its
+twin in the kernel (``falcon_core._falcon_kernel.LoopBreaker``, chosen by
+``falcon_core.backends.loop_memory``), which makes the same decisions with the same draws of the
+agent's Generator (``tests/falcon_core/test_loop_memory_compiled.py`` runs the two in lockstep).
 """
 
 from __future__ import annotations
@@ -25,6 +30,12 @@ class LoopBreaker:
         self.length = length
         self.breaks = 0  # decisions replaced since the agent was made (a diagnostic)
         self.begin()
+
+    @property
+    def held(self) -> int:
+        """The episode's pairs held before the next decision's (at most ``length - 1``): what a run it closes starts
+        with."""
+        return len(self._recent)
 
     def begin(self) -> None:
         """Forget the episode (a new one starts)."""

@@ -16,12 +16,11 @@ import numpy as np
 
 from falcon_core import falcon_archive
 from falcon_core.agent import Decision, DiscreteAgent
-from falcon_core.backends import falcon_backend, node_arrays, resolve_backend
+from falcon_core.backends import falcon_backend, loop_memory, node_arrays, resolve_backend
 from falcon_core.errors import ParameterError, check_choice, check_int
 from falcon_core.fusion_art import Channel, FusionART, check_channel_size
 from falcon_core.inputs import Inputs, check_flag, check_no_exclusion, reward_map
 from falcon_core.io import read_agent, save_archive
-from falcon_core.loops import LoopBreaker
 from falcon_core.parameters import PARAMETER_NAMES, PRESET, FalconParameters, Preset
 from falcon_core.presets import default_preset, preset_values
 from falcon_core.rules import Rule, node_rules, rule_fates, rules_weights
@@ -217,7 +216,7 @@ class TDFalcon(DiscreteAgent):
         self._reward = reward_map(p.reward_range, p.reward_mapping, p.discount)  # None: learned as given
         self._inserted: dict[int, list[np.ndarray]] = {}  # node -> its weights (one array a channel) when inserted
         self._backend = falcon_backend(self)
-        self.loops = None if p.loop_break is None else LoopBreaker(p.loop_break)  # the episode's memory
+        self.loops = None if p.loop_break is None else loop_memory(self.backend, p.loop_break)  # the episode's memory
         self._broken: Decision | None = None  # the last decision, when the loop breaker replaced it
 
     def get_params(self, deep: bool = True) -> dict:

@@ -35,6 +35,7 @@ def require_sphinx() -> None:
     pytest.skip(reason)
 
 
+@pytest.mark.slow
 def test_the_site_builds_with_warnings_as_errors(tmp_path):
     require_sphinx()
     html = tmp_path / "html"
@@ -50,10 +51,10 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
     for name in FalconParameters.__dataclass_fields__:
         assert f">{name}<" in parameters, f"parameter {name} is not in the generated table"
     from falcon_core.presets import PRESETS
-    from physics_minefield.noise import MODELS
+    from physics_minefield.noise import BUILT_IN  # the package's own (a test may register more in this process)
 
     presets = (html / "reference" / "presets.html").read_text()
-    for name in [*PRESETS, *MODELS]:
+    for name in [*PRESETS, *sorted(BUILT_IN)]:
         assert f">{name}<" in presets, f"{name} is not in the generated tables of presets and noise models"
     cli = (html / "reference" / "cli.html").read_text()
     subparsers = next(action for action in parser()._actions if action.__class__.__name__ == "_SubParsersAction")

@@ -5,6 +5,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # a subprocess runs the script end to end
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -18,7 +18,6 @@ import gymnasium as gym
 import numpy as np
 
 from falcon_core import ParameterError, TDFalcon
-from falcon_core.loops import LoopBreaker
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
 from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
@@ -109,7 +108,7 @@ class EnvAgent:
         self.env = env
         # flattened and scaled into [0, 1] from the bounds (None: it is such a vector)
         self._scale = observation_scaler(env.observation_space, configuration.env.obs_bounds)
-        self._memories: dict[int, LoopBreaker] = {}  # predict's episode memories, one a row of a batch
+        self._memories: dict[int, object] = {}  # predict's episode memories, one a row of a batch
         self.configuration = configuration  # the lab's configuration this agent was built from
         self._given: tuple[object, object] | None = None  # the last action act gave, and the agent's own of it
 
@@ -171,7 +170,9 @@ class EnvAgent:
         try:
             for index, row in enumerate(batch):
                 if own is not None:  # the memory of this row's environment
-                    self.agent.loops = self._memories.setdefault(index, LoopBreaker(own.length))
+                    if index not in self._memories:  # a memory of the agent's own kind (compiled or NumPy)
+                        self._memories[index] = type(own)(own.length)
+                    self.agent.loops = self._memories[index]
                     if starts[index]:
                         self.agent.loops.begin()
                 actions.append(self.act(row, explore=not deterministic))

@@ -244,7 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (KeyboardInterrupt, StopRequested) as stop:
         if args.command in RESUMABLE:
             where = f" in {args.out}" if getattr(args, "out", None) else ""
-            text = f"the runs that had finished are kept{where}; run the same command again to resume"
+            again = f" with --out {args.out}" if getattr(args, "out", None) else ""
+            text = f"the runs that had finished are kept{where}; run the same command{again} again to resume"
         else:
             text = f"{args.out} was not written (nothing half-made is left)" if getattr(args, "out", None) else ""
         print(f"minefield: stopped{'; ' + text if text else ''}", file=sys.stderr)

@@ -17,6 +17,21 @@ from physics_minefield.lab.options import CHANNEL_PARAMS, FLOAT_PARAMS, TRAINING
 _ENV_FIELDS = dataclasses.fields(EnvConfig)
 
 
+def results_folder(args: argparse.Namespace) -> str:
+    """The command's results folder: ``--out``, or when it is not given ``runs/COMMAND-YYYYmmdd-HHMMSS`` named
+    now (and set on ``args``, so that a stop's message names it too); a rerun resumes only with the same --out."""
+    if args.out is None:
+        import time
+
+        args.out = f"runs/{args.command}-{time.strftime('%Y%m%d-%H%M%S')}"
+    return args.out
+
+
+def results_line(out: str) -> str:
+    """The last line of a command that wrote a results folder: where its results are."""
+    return f"results in {out} (open {Path(out) / 'index.html'})"
+
+
 def execution(args: argparse.Namespace) -> Execution:
     """How the runs of a command are executed: workers, a Dask scheduler, force, progress bars."""
     return Execution(workers=args.workers, dask=args.dask, force=args.force, progress=not args.quiet)
@@ -78,7 +93,7 @@ def train(args: argparse.Namespace) -> None:
     from physics_minefield.lab.run_report import write_run_report
 
     config = build_config(args, TRAIN)
-    experiments = grouped({config.agent: (config, Path(args.out))}, args.seed_groups)
+    experiments = grouped({config.agent: (config, Path(results_folder(args)))}, args.seed_groups)
     summaries = run_many(experiments, execution(args))
     unit = size_unit(config.agent)
     for summary, group, (_, folder) in zip(summaries.values(), args.seed_groups, experiments.values()):
@@ -102,7 +117,7 @@ def train(args: argparse.Namespace) -> None:
             + f"{late['us_agent']['mean']:.1f} us/step (agent)"
         )
         write_run_report(folder)
-    print(f"results in {args.out} (open {Path(args.out) / 'index.html'})")
+    print(results_line(args.out))
 
 
 def _labels(text: str | None, known: Sequence[str], option: str) -> tuple[str, ...]:
@@ -124,7 +139,8 @@ def reproduce(args: argparse.Namespace) -> None:
     if args.baselines:
         labels += tuple(BASELINE_LABELS)
     config = build_config(args, REPRODUCE, study=True)
-    print(reproduce(args.out, config, labels, groups=args.seed_groups, execution=execution(args)))
+    print(reproduce(results_folder(args), config, labels, groups=args.seed_groups, execution=execution(args)))
+    print(results_line(args.out))
 
 
 def ablation(args: argparse.Namespace) -> None:
@@ -132,7 +148,8 @@ def ablation(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.ablation import ablation
 
     config = build_config(args, ABLATION, study=True)
-    print(ablation(args.out, config, groups=args.seed_groups, execution=execution(args)))
+    print(ablation(results_folder(args), config, groups=args.seed_groups, execution=execution(args)))
+    print(results_line(args.out))
 
 
 def continuous(args: argparse.Namespace) -> None:
@@ -140,8 +157,10 @@ def continuous(args: argparse.Namespace) -> None:
     from physics_minefield.lab.studies.continuous import continuous_study
 
     config = build_config(args, CONTINUOUS, study=True)
-    text = continuous_study(args.out, config, args.baselines, groups=args.seed_groups, execution=execution(args))
+    out = results_folder(args)
+    text = continuous_study(out, config, args.baselines, groups=args.seed_groups, execution=execution(args))
     print(text)
+    print(results_line(out))
 
 
 def sweep(args: argparse.Namespace) -> None:
@@ -159,7 +178,7 @@ def sweep(args: argparse.Namespace) -> None:
     if args.sonar_filter not in (None, 1):  # the filter acts on the swept model; its clean base: that model at 0
         defaults = {**SWEEP, "env": {"noise": f"{args.noise_model}=0"}}
     rows = noise_sweep(
-        args.out,
+        results_folder(args),
         build_config(args, defaults, study=True),
         agents=agents,
         model=args.noise_model,
@@ -181,7 +200,7 @@ def tune(args: argparse.Namespace) -> None:
         space += space_from_toml(args.space_file)
     settings = TuneSettings(**{f.name: getattr(args, f.name) for f in dataclasses.fields(TuneSettings)})
     groups = tuple(g for g in args.seed_groups if g != 0) or (1, 2)
-    print(tune(args.out, build_config(args, TUNE), space, settings, groups, execution(args)))
+    print(tune(results_folder(args), build_config(args, TUNE), space, settings, groups, execution(args)))
 
 
 def report(args: argparse.Namespace) -> None:
@@ -278,7 +297,7 @@ def rules_study(args: argparse.Namespace) -> None:
     config = config.replace(rules=())
     print(
         rules_study(
-            args.out,
+            results_folder(args),
             config,
             rules,
             start_epsilon=args.start_epsilon,
@@ -287,6 +306,7 @@ def rules_study(args: argparse.Namespace) -> None:
             execution=execution(args),
         )
     )
+    print(results_line(args.out))
 
 
 def explain(args: argparse.Namespace) -> None:

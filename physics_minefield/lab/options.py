@@ -356,7 +356,12 @@ def agent_options(parser: argparse.ArgumentParser) -> None:
 def run_options(parser: argparse.ArgumentParser) -> None:
     """Where results go and how the runs are executed."""
     group = parser.add_argument_group("execution")
-    group.add_argument("--out", type=folder, required=True, help="results folder (a rerun resumes where it stopped)")
+    group.add_argument(
+        "--out",
+        type=folder,
+        help="results folder (default runs/COMMAND-YYYYmmdd-HHMMSS, named when the command starts and printed "
+        "at its end); a rerun resumes where it stopped only when it is given the same --out",
+    )
     group.add_argument("--workers", type=positive, default=1, help="local processes for the runs (default 1)")
     group.add_argument("--dask", metavar="ADDRESS", help="run on a Dask scheduler (extra 'cluster')")
     group.add_argument("--force", action="store_true", help="discard results of another configuration in --out")

@@ -26,7 +26,7 @@ from tqdm import tqdm
 from falcon_core import Decision, ParameterError, load_agent
 from falcon_core.agent import Agent
 from physics_minefield.base import MinefieldBase
-from physics_minefield.lab import environments
+from physics_minefield.lab import environments, world_errors
 from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
 from physics_minefield.lab.factories import check_agent_fits, make_env, to_agent_action, to_env_action
 from physics_minefield.lab.rollout import Episode, play
@@ -234,12 +234,13 @@ def record_episode(
         raise ParameterError(f"size={problem}")
     _check_recordable(env)
     scenes = _has_scene(env)
-    obs, info = env.reset(seed=seed)
+    obs, info = world_errors.reset(env, seed=seed)
     kept: list = []
     decisions = 0
 
     def keep(hud: str) -> None:
-        kept.append(_scene(env, hud) if scenes else _pack(fit_frame(env.render(), size, hud)))
+        with world_errors.user_code("the environment's scene() or render()"):  # a world's drawing is its code
+            kept.append(_scene(env, hud) if scenes else _pack(fit_frame(env.render(), size, hud)))
 
     keep(_hud(env, label, trial, 0, None, None))
 

@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SKIP = shutil.ignore_patterns(".git", ".venv", ".ci-venv", "build", "*.egg-info", "*.so", "*.c", "__pycache__")
 
 
+@pytest.mark.slow
 def test_a_failing_compiler_gives_a_numpy_only_install_with_one_warning(tmp_path):
     pytest.importorskip("Cython")
     source = tmp_path / "src"

@@ -30,6 +30,7 @@ inputs = st.lists(st.sampled_from(GRID), min_size=3, max_size=3) | st.lists(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(inputs, st.sampled_from([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])), min_size=1, max_size=25))
 def test_cached_activations_equal_a_fresh_recomputation_after_any_sequence(presentations):

@@ -46,6 +46,7 @@ def test_random_parameters_are_refused_or_make_a_working_agent(overrides, select
     assert 0.0 <= agent.learn(state, action, 1.0, state, True) <= 1.0
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     st.sampled_from(["da", "ae", "continuous", "bp"]),

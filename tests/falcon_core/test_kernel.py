@@ -94,6 +94,7 @@ def assert_same_networks(a: TDFalcon, b: TDFalcon) -> None:
         np.testing.assert_allclose(a.art.norms(k), b.art.norms(k), rtol=0, atol=WEIGHT_TOLERANCE)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(LOCKSTEP), ids=list(LOCKSTEP))
 def test_backends_make_the_same_decisions_over_300_minefield_trials(name):
     """Same seeds: the same actions, the same Q targets bit for bit, the same nodes, weights to rounding."""
@@ -107,6 +108,7 @@ def test_backends_make_the_same_decisions_over_300_minefield_trials(name):
     assert_same_networks(compiled, reference)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SWITCHES), ids=list(SWITCHES))
 def test_backends_agree_on_every_switch(name):
     """Switches no preset uses run the same in both backends."""
@@ -177,6 +179,7 @@ def test_kernel_overlaps_equal_numpys_sums_to_rounding():
         np.testing.assert_allclose(_falcon_kernel.overlaps(x, weights), expected, rtol=4 * dim * 2.0**-53, atol=0)
 
 
+@pytest.mark.slow
 def test_bp_backends_agree_within_rounding():
     """The BP kernel and the NumPy BP choose the same actions and learn the same targets (to 1e-12)."""
     runs = []
@@ -203,6 +206,7 @@ def run_python(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True)
 
 
+@pytest.mark.slow
 def test_import_falcon_core_loads_no_task_or_drawing_library():
     out = run_python(
         """
@@ -214,6 +218,7 @@ def test_import_falcon_core_loads_no_task_or_drawing_library():
     assert out.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 def test_without_the_extension_auto_falls_back_to_numpy_with_one_warning():
     out = run_python(
         """

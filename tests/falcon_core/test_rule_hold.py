@@ -69,6 +69,7 @@ def test_holds_are_saved_and_loaded(backend_name, tmp_path):
     assert [loaded.act([0.3]) for _ in range(5)] == [a.act([0.3]) for _ in range(5)]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(backend() != "compiled", reason="the compiled kernel is not built")
 def test_both_backends_hold_and_release_the_shipped_rules_in_lockstep():
     """The nine rules of examples/minefield_rules.toml under the knowledge preset, over 150 minefield trials."""

@@ -110,10 +110,12 @@ def test_the_clean_grid_breaks_loops_and_predict_starts_each_episode_s_memory_af
     assert agent_for(gym.make("MinefieldContinuous-v0", controller="moves")).params.loop_break is None
     obs, _ = env.reset(seed=0)
     agent.predict(obs, deterministic=True)
-    assert agent.loops._recent  # the episode's memory holds the decision
+    agent.predict(obs, deterministic=True)
+    assert agent.loops.held == 2  # the episode's memory holds its decisions
     agent.predict(obs, episode_start=np.array([True]), deterministic=True)
-    assert len(agent.loops._recent) == 1  # a new episode: only its own first decision
+    assert agent.loops.held == 1  # a new episode: only its own first decision
     batch = np.stack([obs, obs])
     agent.predict(batch, episode_start=np.array([True, True]), deterministic=True)
     agent.predict(batch, deterministic=True)
-    assert [len(agent._memories[i]._recent) for i in (0, 1)] == [2, 2]  # one memory a row of the batch
+    assert [agent._memories[i].held for i in (0, 1)] == [2, 2]  # one memory a row of the batch
+    assert type(agent._memories[0]) is type(agent.loops)  # of the agent's own kind

@@ -62,6 +62,7 @@ def run_main(args: list[str]) -> int:
     return main([str(a) for a in args])
 
 
+@pytest.mark.slow
 def test_a_reward_outside_0_1_is_refused_in_one_line_and_leaves_no_folder(tmp_path, capsys):
     world = write(tmp_path, "walk.py", STEP_COST)
     out = tmp_path / "out"
@@ -120,6 +121,7 @@ def test_a_failed_run_s_leftover_configuration_does_not_block_the_fixed_rerun(tm
     assert run_main(["train", "--env", f"{world}:Walk", "--env-arg", "cost=0", *QUICK, "--out", out]) == 0
 
 
+@pytest.mark.slow
 def test_an_unbounded_observation_is_scaled_by_bounds_measured_once_and_recorded(tmp_path):
     env = EnvConfig(kind="CartPole-v1")
     bounds = np.array(env.obs_bounds)
@@ -233,6 +235,7 @@ def test_a_module_a_variant_imports_is_hashed_and_the_variant_s_folder_is_import
     assert "other environment code" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_relative_env_path_is_stored_resolved_and_replays_from_another_folder(tmp_path):
     folder = tmp_path / "variants"
     folder.mkdir()
@@ -298,6 +301,7 @@ register_noise("sonar_shrink_test", Kind(0.0, 0.9, "sonar", shrink), replace=Tru
 '''
 
 
+@pytest.mark.slow
 def test_import_loads_a_user_s_noise_model_for_the_stock_grid_here_and_in_workers(tmp_path):
     models = write(tmp_path, "my_models.py", MODELS_MODULE)
     out = tmp_path / "out"

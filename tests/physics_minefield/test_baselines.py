@@ -25,10 +25,12 @@ def baselines_installed() -> bool:
 
 def test_the_baselines_extra_is_installed_where_it_is_required():
     """CI sets FALCON_REQUIRE_BASELINES=1 and installs the extra, so the PPO test below cannot be skipped there."""
-    if REQUIRED:
-        assert baselines_installed()
+    if not REQUIRED:
+        pytest.skip("FALCON_REQUIRE_BASELINES is not set to 1: the 'baselines' extra is not required here")
+    assert baselines_installed(), "FALCON_REQUIRE_BASELINES=1 but stable_baselines3 or sb3_contrib does not import"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
 def test_a_tiny_ppo_baseline_runs_through_the_study_code_and_writes_its_rows(tmp_path):
     out = tmp_path / "study"
@@ -121,6 +123,7 @@ def test_the_scripted_rule_reads_every_bearing_of_the_continuous_world():
         assert len(moves) == 1 and moves != {1}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
 def test_ppo_trains_on_continuous_steering_and_leaves_no_log_folder_behind(tmp_path, monkeypatch):
     """PPO with the Box action of MinefieldContinuous-v0; Stable-Baselines3 would make a log folder per run in
@@ -137,6 +140,7 @@ def test_ppo_trains_on_continuous_steering_and_leaves_no_log_folder_behind(tmp_p
     assert list(temp.iterdir()) == []
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
 def test_recurrent_ppo_carries_its_memory_within_an_episode_and_starts_each_episode_afresh(tmp_path):
     """The learned-memory anchor (an LSTM policy): the lab trains it, and its greedy episodes thread the LSTM state
@@ -162,6 +166,7 @@ def test_recurrent_ppo_carries_its_memory_within_an_episode_and_starts_each_epis
     assert all(empty for empty, start in seen if start) and not any(empty for empty, start in seen if not start)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
 def test_a_deep_baseline_on_a_vector_of_environments_keeps_its_episode_budget_and_is_reproducible():
     """``n_envs=3``: three seeded copies step together; exactly the budget's episodes are recorded, each with its
@@ -194,6 +199,7 @@ def test_the_baselines_take_only_the_number_of_environments(agent, params, words
         ExperimentConfig(agent=agent, params=params)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not baselines_installed() and not REQUIRED, reason="the 'baselines' extra is not installed")
 def test_the_number_of_environments_reaches_a_deep_baseline_from_the_command_line_and_is_recorded(tmp_path):
     out = tmp_path / "ppo"

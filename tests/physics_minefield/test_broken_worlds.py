@@ -161,6 +161,7 @@ def test_an_empty_module_name_is_one_line(tmp_path, capsys):
     assert_one_line(code, err, "env=':Good'", "empty")
 
 
+@pytest.mark.slow
 def test_explain_and_video_tell_a_broken_world_in_one_line(tmp_path, capsys):
     agent = tmp_path / "good"
     assert run(["train", "--size", "6", "--mines", "2", *FAST, "--out", str(agent)], capsys)[0] == 0
@@ -207,6 +208,7 @@ def test_a_world_error_keeps_its_message_and_its_traceback_across_processes():
     assert copy.args == (str(error),) and copy.traceback_text == error.traceback_text and type(copy) is WorldError
 
 
+@pytest.mark.slow
 def test_a_world_that_raises_in_a_worker_is_one_line(tmp_path):
     path, cls, _, words, line = write_world(tmp_path, "step-37")
     command = [sys.executable, "-m", "physics_minefield.lab.cli", "train", "--env", f"{path}:{cls}", *FAST]
@@ -247,6 +249,7 @@ class Slow(gym.Env):
 """
 
 
+@pytest.mark.slow
 def test_sigterm_is_one_line_wherever_it_lands_and_however_often_it_comes(tmp_path):
     """A world that spends its time in ``__del__``: the stop lands where Python ignores exceptions, and used to
     print an "Exception ignored" traceback and run on."""

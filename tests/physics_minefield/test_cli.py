@@ -10,6 +10,7 @@ import pytest
 from physics_minefield.lab.cli import main
 
 
+@pytest.mark.slow
 def test_train_end_to_end_in_a_subprocess(tmp_path):
     out = tmp_path / "run"
     result = subprocess.run(
@@ -42,6 +43,7 @@ def test_train_end_to_end_in_a_subprocess(tmp_path):
     assert summary["config"]["agent"] == "ae" and len(summary["late_success_per_run"]) == 2
 
 
+@pytest.mark.slow
 def test_toml_config_and_overrides(tmp_path):
     config = tmp_path / "exp.toml"
     config.write_text(
@@ -110,6 +112,7 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
     assert "cannot write" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_continuous_study_takes_options_of_the_continuous_world(tmp_path):
     """--bearing belongs to the continuous world only; the study's world is continuous without --env."""
     out = tmp_path / "cont"

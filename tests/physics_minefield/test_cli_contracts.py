@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from commands import TINY, run_main
+from helpers.commands import TINY, run_main
 
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.executors import ClusterError, Execution, Executor
@@ -58,6 +58,7 @@ def test_test_episodes_is_refused_where_it_has_no_effect(tmp_path, capsys):
     assert "test_episodes=50 is not allowed with protocol='train-noisy'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "option", [["--trials", "50"], ["--preset", "noisy"], ["--rho", "0.3,0.2,0.5"], ["--epsilon-start", "0.1"]]
 )
@@ -80,6 +81,7 @@ def test_a_saved_agent_is_recorded_in_its_own_world_and_refused_in_the_other(sav
     assert "was trained in the continuous world" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_explain_reads_the_field_size_from_the_agent_and_refuses_what_changes_nothing(saved, tmp_path, capsys):
     grid = str(saved / "grid" / "agent-run0.npz")
     assert run_main(["explain", grid, "--out", str(tmp_path / "ok")]) == 0  # trained on 6 cells: read as such
@@ -128,6 +130,7 @@ def test_a_cluster_lost_mid_run_is_one_error_not_a_traceback(monkeypatch):
         list(executor.map(execute_run, [("x", ({}, 0))]))
 
 
+@pytest.mark.slow
 def test_a_full_disk_loses_no_run_file_silently(tmp_path, capsys):
     """A file-size limit stands in for a full disk: every write past it fails, as ENOSPC would."""
     import resource
@@ -170,6 +173,7 @@ def test_every_continuous_world_field_is_an_option(tmp_path):
     assert run_main(["train", "--speed-control", "maybe", "--out", str(tmp_path / "x"), *TINY]) == 2
 
 
+@pytest.mark.slow
 def test_explain_tells_what_learning_did_to_each_inserted_rule(tmp_path, capsys):
     rules = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"
     out = tmp_path / "from-rules"
@@ -184,6 +188,7 @@ def test_explain_tells_what_learning_did_to_each_inserted_rule(tmp_path, capsys)
     assert "## The 9 inserted rules" in report and report.count("| refined |") == counts["refined"]
 
 
+@pytest.mark.slow
 def test_explain_tells_which_inserted_rules_are_still_held(tmp_path, capsys):
     rules = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"
     out = tmp_path / "held"
@@ -218,6 +223,7 @@ def test_every_tuner_setting_is_an_option_with_the_settings_default():
     )
 
 
+@pytest.mark.slow
 def test_the_command_line_starts_without_scipy_matplotlib_or_torch():
     """``minefield --help`` loads only what the options need: the statistics, the plots and the baselines are
     imported where a command uses them."""

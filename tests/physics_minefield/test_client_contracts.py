@@ -73,7 +73,7 @@ def test_stable_baselines_monitor_records_the_outcome_with_a_short_limit():
     assert "timeout" in outcomes
 
 
-@pytest.mark.parametrize("mode", ["sync", "async"])
+@pytest.mark.parametrize("mode", ["sync", pytest.param("async", marks=pytest.mark.slow)])  # async: a process per env
 @pytest.mark.parametrize("env_id", IDS)
 def test_a_vector_client_sampling_from_the_mask_never_sees_an_empty_row(env_id, mode):
     envs = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode, **MOVES[env_id])

@@ -153,6 +153,7 @@ def test_hand_layouts_with_wrong_types_are_refused(layout, message):
         MinefieldEnv().reset(options={"layout": layout})
 
 
+@pytest.mark.slow
 def test_the_environment_loads_no_agent_and_no_drawing_library():
     import subprocess
     import sys

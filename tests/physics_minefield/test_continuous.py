@@ -133,6 +133,7 @@ def test_bad_arguments_are_refused():
         env.step(np.array([np.nan], dtype=np.float32))
 
 
+@pytest.mark.slow
 def test_trained_continuous_da_beats_random_steering():
     """600 trials of DA with a continuous action channel, then greedy: far above uniform random steering."""
     config = ExperimentConfig(agent="da", trials=600, seed=1, env=EnvConfig(kind="continuous"))
@@ -158,6 +159,7 @@ def test_trained_continuous_da_beats_random_steering():
     assert trained_rate >= random_rate + 0.25 and summarize(records[-100:])["success"] > random_rate
 
 
+@pytest.mark.slow
 def test_the_continuous_study_runs_every_arm_in_the_continuous_world_with_its_controller(tmp_path):
     import json
 

@@ -54,6 +54,7 @@ def run_random_episodes(env, episodes, seed):
     return log
 
 
+@pytest.mark.slow
 def test_same_seed_same_hundred_episodes():
     a, b = run_random_episodes(MinefieldEnv(), 100, 7), run_random_episodes(MinefieldEnv(), 100, 7)
     for (ta, oa), (tb, ob) in zip(a, b):
@@ -165,6 +166,7 @@ def bfs_actions(env: MinefieldEnv):
     return None
 
 
+@pytest.mark.slow
 def test_scripted_shortest_path_agent_reaches_every_solvable_target():
     env = MinefieldEnv()
     solved = clear = 0

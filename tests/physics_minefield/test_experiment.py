@@ -15,6 +15,7 @@ from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
 
 
+@pytest.mark.slow
 def test_short_da_run_improves_clearly():
     """Fixed seed, 500 trials: the last 100 trials succeed far more often than the first 100."""
     records, agent = run_trials(ExperimentConfig(agent="da", trials=500, seed=0), 0)
@@ -23,6 +24,7 @@ def test_short_da_run_improves_clearly():
     assert agent.n_nodes > 5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_robust_preset_beats_the_paper_preset(seed):
     """Trials 501-1000 on fixed seeds: the robust preset succeeds clearly more often than the paper one."""
@@ -61,6 +63,7 @@ def test_block_arithmetic_on_a_hand_made_table():
 SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))
 
 
+@pytest.mark.slow
 def test_continuous_world_runs_and_summarises(tmp_path):
     """Straight-line shortest distances are fractional; the summaries must take them as read from CSV."""
     config = ExperimentConfig(agent="da", trials=20, runs=1, env=EnvConfig(kind="continuous", size=8, n_mines=3))
@@ -69,6 +72,7 @@ def test_continuous_world_runs_and_summarises(tmp_path):
     assert any("." in t["shortest_distance"] for t in trials) and summary["blocks"]
 
 
+@pytest.mark.slow
 def test_files_have_the_documented_columns(tmp_path):
     summary = run_experiment(SMALL, tmp_path, Execution(progress=False))
     trials = read_csv(tmp_path / "trials.csv")
@@ -81,6 +85,7 @@ def test_files_have_the_documented_columns(tmp_path):
     assert (tmp_path / "agent-run0.npz").exists() and (tmp_path / "agent-run1.npz").exists()
 
 
+@pytest.mark.slow
 def test_resume_skips_finished_runs(tmp_path, capsys):
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     first = (tmp_path / "runs" / "run0.csv").read_bytes()
@@ -92,6 +97,7 @@ def test_resume_skips_finished_runs(tmp_path, capsys):
     assert len(read_csv(tmp_path / "trials.csv")) == 60
 
 
+@pytest.mark.slow
 def test_another_configuration_is_refused_unless_forced(tmp_path):
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     with pytest.raises(ConfigMismatchError, match="different configuration"):
@@ -100,6 +106,7 @@ def test_another_configuration_is_refused_unless_forced(tmp_path):
     assert len(read_csv(tmp_path / "trials.csv")) == 20
 
 
+@pytest.mark.slow
 def test_config_records_the_resolved_preset_and_resume_sees_a_changed_one(tmp_path):
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved = json.loads((tmp_path / "config.json").read_text())
@@ -111,6 +118,7 @@ def test_config_records_the_resolved_preset_and_resume_sees_a_changed_one(tmp_pa
         run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
 
 
+@pytest.mark.slow
 def test_results_from_before_a_new_default_field_still_resume(tmp_path):
     run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
     saved = json.loads((tmp_path / "config.json").read_text())
@@ -125,6 +133,7 @@ def test_results_from_before_a_new_default_field_still_resume(tmp_path):
         run_experiment(SMALL.replace(runs=1), tmp_path, Execution(progress=False))
 
 
+@pytest.mark.slow
 def test_process_pool_and_dask_equal_serial(tmp_path):
     serial = run_experiment(SMALL, tmp_path / "serial", Execution(progress=False))
     pool = run_experiment(SMALL, tmp_path / "pool", Execution(workers=2, progress=False))

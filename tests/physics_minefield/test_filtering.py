@@ -79,6 +79,7 @@ def straight_ahead_errors(sonar_filter: int, seed: int, episodes: int = 150) -> 
     return wrong / total
 
 
+@pytest.mark.slow
 def test_the_filter_cuts_the_misreadings_of_the_ray_ahead():
     # sigma 0.5 cells: about a third of single readings fall in the wrong cell; four readings of a
     # line halve the spread, and driving straight keeps the ray ahead on one line

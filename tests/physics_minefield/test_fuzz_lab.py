@@ -8,8 +8,9 @@ import io
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import tomli_w
-from commands import run_main
+from helpers.commands import run_main
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -44,6 +45,7 @@ def arguments(cls: type) -> list[str]:
     return [name for name in inspect.signature(cls.__init__).parameters if name != "self"]
 
 
+@pytest.mark.slow
 @fuzz(200)
 @given(
     st.sampled_from(["Minefield-v0", "MinefieldContinuous-v0"]),
@@ -70,20 +72,52 @@ def test_random_environment_arguments_are_refused_or_make_a_working_environment(
             obs, info = env.reset()
 
 
+def step_validly(env, env_id: str, info: dict, after: str) -> dict:
+    """Take an action the environment must accept (the first allowed move, or no steering) and check what it
+    returns; reset when the episode ends. Returns the info to take the next one from."""
+    action = int(np.flatnonzero(info["action_mask"])[0]) if env_id == "Minefield-v0" else np.zeros(1, np.float32)
+    obs, reward, terminated, truncated, info = env.step(action)
+    assert env.observation_space.contains(obs) and np.isfinite(reward), f"a valid step after {after} gave {obs!r}"
+    return env.reset(seed=0)[1] if terminated or truncated else info
+
+
+def result_or_refusal(name: str, value, call, **kwargs):
+    """What ``call(value)`` (or ``call(**kwargs)``) returns, or None when it is refused with a MinefieldError that
+    names ``name=value``."""
+    try:
+        return call(**kwargs) if kwargs else call(value)
+    except MinefieldError as error:
+        assert f"{name}={value!r}" in str(error), f"the refusal of {name}={value!r} does not name it: {error}"
+        return None
+
+
+#: the fuzzed values, and None and {} (the reset options that work)
+ACTIONS_OR_OPTIONS = st.lists(st.one_of(VALUES, st.none(), st.just({})), min_size=1, max_size=4)
+
+
+@pytest.mark.slow
 @fuzz(200)
-@given(st.sampled_from(["Minefield-v0", "MinefieldContinuous-v0"]), st.lists(VALUES, min_size=1, max_size=4))
+@given(st.sampled_from(["Minefield-v0", "MinefieldContinuous-v0"]), ACTIONS_OR_OPTIONS)
 def test_random_actions_and_reset_options_are_refused_or_work(env_id, actions):
+    """Each random action and each random reset option is either refused with a MinefieldError naming it, or
+    works (a step returns an observation of the space and a finite reward; a reset an observation of the space);
+    either way the environment then takes a valid step, without a reset after a refusal."""
     env = gym.make(env_id)
-    for action in actions:
-        env.reset(seed=0)
-        try:
-            env.step(action)
-        except MinefieldError:
-            pass
-        try:
-            env.reset(seed=0, options=action)
-        except MinefieldError:
-            pass
+    for value in actions:
+        _, info = env.reset(seed=0)
+        stepped = result_or_refusal("action", value, env.step)
+        if stepped is not None:
+            obs, reward, terminated, truncated, info = stepped
+            assert env.observation_space.contains(obs), f"action={value!r} gave {obs!r}"
+            assert np.isfinite(reward), f"action={value!r} gave the reward {reward!r}"
+            if terminated or truncated:
+                _, info = env.reset(seed=0)
+        info = step_validly(env, env_id, info, f"action={value!r}")
+        reset = result_or_refusal("options", value, env.reset, seed=0, options=value)
+        if reset is not None:
+            obs, info = reset
+            assert env.observation_space.contains(obs), f"options={value!r} gave {obs!r}"
+        step_validly(env, env_id, info, f"options={value!r}")
 
 
 ENV_KEYS = [name for name in EnvConfig.__dataclass_fields__]
@@ -100,6 +134,7 @@ CONFIGS = st.fixed_dictionaries(
 )
 
 
+@pytest.mark.slow
 @fuzz(60)
 @given(CONFIGS, st.integers(0, 10**6))
 def test_a_random_toml_configuration_runs_or_is_refused_in_one_line_leaving_nothing(tmp_path_factory, config, key):
@@ -128,6 +163,7 @@ def test_a_random_toml_configuration_runs_or_is_refused_in_one_line_leaving_noth
 
 WORLD = """import gymnasium as gym
 import numpy as np
+import pytest
 
 
 class World(gym.Env):
@@ -175,6 +211,7 @@ BREAKS = st.one_of(
 )
 
 
+@pytest.mark.slow
 @fuzz(25)
 @given(BREAKS)
 def test_a_random_broken_world_is_refused_in_one_line_that_names_it(tmp_path_factory, broken):

@@ -12,7 +12,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from commands import TINY, run_main
+from helpers.commands import TINY, run_main
 
 from falcon_core import ParameterError, TDFalcon
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
@@ -31,6 +31,7 @@ def test_an_agent_that_cannot_drive_the_continuous_world_is_refused_before_anyth
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
     config = ExperimentConfig(agent="da", trials=5, env=EnvConfig(size=6, n_mines=2))
     out = tmp_path / "run"
@@ -49,6 +50,7 @@ def test_a_second_writer_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
     assert (out / "summary.json").exists() and not (out / FolderLock.NAME).exists()
 
 
+@pytest.mark.slow
 def test_an_unreachable_dask_scheduler_leaves_nothing_behind(tmp_path):
     pytest.importorskip("distributed")
     out = tmp_path / "run"
@@ -58,6 +60,7 @@ def test_an_unreachable_dask_scheduler_leaves_nothing_behind(tmp_path):
     assert not (out / "config.json").exists()
 
 
+@pytest.mark.slow
 def test_interrupting_a_two_worker_run_keeps_finished_runs_and_leaves_no_worker(tmp_path):
     """Ctrl-C: queued runs cancelled at once, finished runs on disk, workers gone, exit 130; a rerun completes."""
     out = tmp_path / "run"
@@ -108,6 +111,7 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 def test_a_worker_exits_when_its_parent_dies():
     code = textwrap.dedent(
         """
@@ -211,6 +215,7 @@ def test_snapshot_and_video_both_refuse_a_missing_folder(tmp_path, capsys):
     assert not (tmp_path / "missing").exists()
 
 
+@pytest.mark.slow
 def test_plots_leave_the_callers_matplotlib_backend_alone(tmp_path):
     code = textwrap.dedent(
         f"""
@@ -256,6 +261,7 @@ def test_config_json_records_the_paper_layout_and_versions(tmp_path):
 RULES = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"
 
 
+@pytest.mark.slow
 def test_train_from_the_shipped_rules_and_explain_the_agent(tmp_path, capsys):
     out = tmp_path / "run"
     assert (
@@ -327,6 +333,7 @@ def test_the_rules_study_runs_its_arms_and_the_round_trip(tmp_path):
     assert "DA + rules, epsilon from 0.1" in text and "Round trip" in text
 
 
+@pytest.mark.slow
 def test_the_rules_study_carries_each_agents_rules_to_other_tasks(tmp_path):
     """--transfer: run r of each task starts from exactly the rules of the DA arm's run r."""
     args = ["rules-study", "--rules", str(RULES), "--trials", "12", "--runs", "2", "--evaluation-episodes", "2"]
@@ -349,6 +356,7 @@ def test_the_rules_study_carries_each_agents_rules_to_other_tasks(tmp_path):
         assert config["config"]["env"]["size"] == 24 and config["config"]["rules_from"] == ""
 
 
+@pytest.mark.slow
 def test_a_run_that_started_from_other_agents_rules_is_not_resumed_as_if_they_were_the_same(tmp_path, capsys):
     """rules_from: the source agents' digest is recorded; changed agents make a resume refuse, naming why."""
     source = tmp_path / "source"

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from commands import TINY, run_main
+from helpers.commands import TINY, run_main
 
 from falcon_core import ParameterError
 from physics_minefield.lab import storage
@@ -136,6 +136,7 @@ def test_a_baseline_without_its_extra_leaves_no_folder(tmp_path, capsys, monkeyp
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_a_train_folder_gets_a_page_with_its_runs_curve_rules_and_files(tmp_path, capsys):
     out = tmp_path / "out"
     assert run_main(["train", "--runs", "2", "--out", str(out), "--trials", "40", *TINY]) == 0
@@ -167,6 +168,7 @@ def test_a_report_calls_a_deep_baseline_s_size_weights():
     assert _size_label(("da", "ppo@map", "scripted")) == "size: nodes, weights"  # the sweep's size axis too
 
 
+@pytest.mark.slow
 def test_the_demo_page_says_what_was_run_and_links_every_file(tmp_path):
     from physics_minefield.lab.demo import demo
 
@@ -178,6 +180,7 @@ def test_the_demo_page_says_what_was_run_and_links_every_file(tmp_path):
         assert f'href="{name}"' in page, name
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("mount"), reason="mounting a small file system needs root")
 @pytest.mark.parametrize("suffix", [".mp4", ".webm", ".avi"])
 def test_a_video_on_a_full_disk_fails_at_the_first_failed_write_and_names_the_reason(tmp_path, suffix):
@@ -199,6 +202,7 @@ def test_a_video_on_a_full_disk_fails_at_the_first_failed_write_and_names_the_re
         subprocess.run(["umount", str(disk)])
 
 
+@pytest.mark.slow
 def test_a_webm_prints_nothing_of_the_encoder(tmp_path):
     code = (
         "import numpy as np; from render.video import VideoWriter\n"
@@ -209,6 +213,7 @@ def test_a_webm_prints_nothing_of_the_encoder(tmp_path):
     assert run.returncode == 0 and run.stderr == "" and run.stdout == ""
 
 
+@pytest.mark.slow
 def test_sigterm_during_a_video_removes_its_temporary_file_and_says_so(tmp_path):
     out = tmp_path / "v.mp4"
     command = [sys.executable, "-m", "physics_minefield.lab.cli", "video", "--trials", "200", "--episodes", "400"]
@@ -232,6 +237,7 @@ def test_a_quick_benchmark_writes_apart_from_the_committed_figures():
     assert Path(module.default_out(quick=True)).parent != Path("benchmarks")
 
 
+@pytest.mark.slow
 def test_the_hand_loop_example_without_arguments_prints_its_usage():
     run = subprocess.run([sys.executable, str(ROOT / "examples" / "hand_loop.py")], capture_output=True, text=True)
     assert run.returncode == 1 and run.stderr.startswith("usage: ") and "Traceback" not in run.stderr

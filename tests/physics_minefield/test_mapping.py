@@ -10,7 +10,7 @@ import os
 import gymnasium as gym
 import numpy as np
 import pytest
-from commands import TINY, run_main
+from helpers.commands import TINY, run_main
 
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
 from physics_minefield.errors import MinefieldError
@@ -118,6 +118,7 @@ def lockstep(first, second, seed: int, steps: int):
             b, _ = second.reset()
 
 
+@pytest.mark.slow
 def test_behind_the_map_the_adjacent_mines_are_read_more_often_right_than_without():
     """On a random walk under sigma 1, the share of rays whose reading says 'adjacent' exactly when an obstacle
     is adjacent is higher behind the map than for the raw noisy sonar."""
@@ -143,6 +144,7 @@ def test_behind_the_map_the_adjacent_mines_are_read_more_often_right_than_withou
     assert agreement("map") > agreement(1) + 0.03
 
 
+@pytest.mark.slow
 def test_the_lab_runs_the_map_filter_and_records_it(tmp_path):
     out = tmp_path / "out"
     args = ["train", "--noise", "sonar_gauss=0.5", "--sonar-filter", "map", "--trials", "20", "--out", str(out)]
@@ -165,6 +167,7 @@ def test_a_video_behind_the_map_shades_the_cells_it_believes_hold_mines():
     assert np.abs(frame.astype(int) - np.array(MAP_SHADE)).sum(axis=2).min() < 60  # a near-certain cell's colour
 
 
+@pytest.mark.slow
 def test_the_noise_sweep_sets_arms_behind_different_filters_side_by_side(tmp_path):
     from physics_minefield.lab.studies.noise_sweep import agent_spec
 
@@ -180,6 +183,7 @@ def test_the_noise_sweep_sets_arms_behind_different_filters_side_by_side(tmp_pat
     assert len(level0) == 2 and level0[0] == level0[1]  # at level 0 the map is the clean sensor: the same run
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     os.environ.get("FALCON_REQUIRE_KERNEL") != "1"
     and importlib.util.find_spec("physics_minefield._map_update") is None,

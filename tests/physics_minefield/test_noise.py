@@ -91,6 +91,7 @@ def test_bad_noise_specs(spec, message):
         MinefieldEnv(noise=spec)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("protocol", ["train-noisy", "train-clean-test-noisy"])
 def test_sweep_writes_a_row_per_agent_level_and_run_and_resumes(tmp_path, protocol, capsys):
     base = ExperimentConfig(trials=15, runs=2, seed=0)
@@ -139,6 +140,7 @@ def test_the_sweep_takes_a_tdfalcon_preset_as_an_agent_and_refuses_bad_ones(tmp_
         assert not (tmp_path / bad).exists()
 
 
+@pytest.mark.slow
 def test_the_scripted_rule_runs_in_the_sweep_and_loses_success_to_noise(tmp_path):
     """The rule never moves toward a reading of 1: clean it rarely meets a mine, at sigma 2 it often does."""
     base = ExperimentConfig(trials=300, runs=1, seed=0, evaluation_episodes=0)

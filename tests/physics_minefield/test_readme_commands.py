@@ -1,4 +1,5 @@
-"""Every command of the README's table runs, in order, at tiny sizes (the options that set the size are added)."""
+"""Every command of the commands table (docs/reference/commands.md, linked from the README) runs, in order, at tiny
+sizes (the options that set the size are added)."""
 
 import os
 import re
@@ -11,7 +12,10 @@ from physics_minefield.lab.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 COMMANDS = [
-    line.split()[1:] for line in re.findall(r"^\| `(minefield [^`]*)` \|", (ROOT / "README.md").read_text(), re.M)
+    line.split()[1:]
+    for line in re.findall(
+        r"^\| `(minefield [^`]*)` \|", (ROOT / "docs" / "reference" / "commands.md").read_text(), re.M
+    )
 ]
 TINY = {  # options added to each command so that it finishes in seconds
     "train": ["--trials", "12", "--runs", "1", "--size", "6", "--mines", "2", "--evaluation-episodes", "3"],
@@ -47,6 +51,7 @@ def test_the_readme_lists_every_command():
     assert {c[0] for c in COMMANDS} == set(TINY)
 
 
+@pytest.mark.slow
 def test_every_readme_command_runs(tmp_path, monkeypatch):
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     monkeypatch.chdir(tmp_path)

@@ -109,6 +109,7 @@ def _race(folder: str, barrier, wins) -> None:
         barrier.wait(timeout=20)
 
 
+@pytest.mark.slow
 def test_two_starters_racing_for_the_lock_always_leave_exactly_one_winner(tmp_path):
     context = multiprocessing.get_context("fork")
     for attempt in range(40):
@@ -129,6 +130,7 @@ def test_two_starters_racing_for_the_lock_always_leave_exactly_one_winner(tmp_pa
         assert [p.name for p in folder.iterdir()] == []  # no temporary lock left behind
 
 
+@pytest.mark.slow
 def test_a_lock_held_by_a_live_process_names_the_lock_file_and_how_to_remove_it(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
@@ -143,6 +145,7 @@ def test_a_lock_held_by_a_live_process_names_the_lock_file_and_how_to_remove_it(
         holder.wait()
 
 
+@pytest.mark.slow
 def test_a_lock_naming_a_live_process_that_is_not_python_is_stale(tmp_path):
     sleeper = subprocess.Popen(["sleep", "60"])
     deadline = time.time() + 10

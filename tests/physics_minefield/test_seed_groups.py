@@ -25,6 +25,7 @@ def test_seed_groups_give_disjoint_seeds_and_group_0_keeps_the_old_ones():
     assert len(evaluation) == 200 and not evaluation & set().union(*seeds.values())
 
 
+@pytest.mark.slow
 def test_a_seed_group_gives_the_same_results_on_every_executor(tmp_path):
     config = SMALL.replace(seed_group=2)
     serial = run_experiment(config, tmp_path / "serial", Execution(progress=False))
@@ -39,6 +40,7 @@ def test_a_seed_group_gives_the_same_results_on_every_executor(tmp_path):
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_the_greedy_evaluation_never_explores_and_leaves_the_agent_unchanged(backend):
     agent = TDFalcon(13, n_actions=5, seed=0, backend=backend)

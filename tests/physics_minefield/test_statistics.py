@@ -18,6 +18,7 @@ def test_the_iqm_is_the_mean_of_the_middle_half():
     assert iqm([0, 1, 2, 3, 4, 5, 6, 100]) == pytest.approx(3.5)  # 2, 3, 4, 5: the outliers do not count
 
 
+@pytest.mark.slow
 def test_the_bootstrap_interval_of_the_iqm_covers_the_truth_and_shrinks_with_runs():
     rng = np.random.default_rng(1)
     narrow = iqm_interval([rng.uniform(0, 1, 4000)])
@@ -26,6 +27,7 @@ def test_the_bootstrap_interval_of_the_iqm_covers_the_truth_and_shrinks_with_run
     assert wide["high"] - wide["low"] > narrow["high"] - narrow["low"]
 
 
+@pytest.mark.slow
 def test_the_bootstrap_is_stratified_by_seed_group():
     """Two groups of constant runs: every resample keeps each group's count, so the IQM cannot move."""
     result = iqm_interval([[0.2] * 10, [0.8] * 10])

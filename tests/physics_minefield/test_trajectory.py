@@ -1,7 +1,10 @@
 """The environment step against a recorded trajectory: a faster step must compute the same things."""
 
 import numpy as np
-from record_trajectory import PATH, STEPS, replay
+import pytest
+from helpers.record_trajectory import PATH, STEPS, replay
+
+pytestmark = pytest.mark.slow  # 20,000 steps
 
 
 def test_20000_steps_replay_the_recorded_observations_rewards_masks_and_outcomes():

@@ -34,6 +34,7 @@ def test_a_run_played_in_stages_equals_the_run_played_at_once(agent, noise):
     assert _key(played) == _key(whole)
 
 
+@pytest.mark.slow
 def test_a_tiny_study_writes_its_storage_resumes_it_and_measures_the_best_on_another_group(tmp_path):
     space = [parse_dimension("containment=0.85:0.99"), parse_dimension("beta[0]=0.2:1.0")]
     settings = TuneSettings(n_trials=3, report_every=40)
@@ -64,6 +65,7 @@ def test_a_tiny_study_writes_its_storage_resumes_it_and_measures_the_best_on_ano
     assert trained["late"]["success"]["mean"] == pytest.approx(best.value)
 
 
+@pytest.mark.slow
 def test_a_study_refuses_to_continue_with_another_configuration(tmp_path):
     space = [parse_dimension("containment=0.85:0.99")]
     tune(tmp_path, BASE, space, TuneSettings(n_trials=1, report_every=50), groups=(1,), execution=QUIET)

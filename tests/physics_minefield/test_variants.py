@@ -10,7 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from commands import run_main
+from helpers.commands import run_main
 
 from physics_minefield.lab.config import EnvConfig, ExperimentConfig
 from physics_minefield.lab.factories import make_env
@@ -68,6 +68,7 @@ def sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kind,file,cls",
     [
@@ -119,6 +120,7 @@ def test_a_minefield_variant_runs_through_train_video_explain_and_report(tmp_pat
     assert kind in (tuned / "best.toml").read_text()
 
 
+@pytest.mark.slow
 def test_a_variant_noise_model_is_swept_and_the_agent_tuned(tmp_path):
     sweep = tmp_path / "sweep"
     args = [
@@ -311,6 +313,7 @@ def test_a_variant_s_own_random_stream_is_kept_by_a_checkpoint():
     assert [r["steps"] for r in first + rest] == [r["steps"] for r in whole]
 
 
+@pytest.mark.slow
 def test_a_named_harder_task_runs_by_its_id_with_the_world_s_values(tmp_path):
     from physics_minefield.lab.config import resolved_params
 

@@ -43,6 +43,7 @@ def demo_folder(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_the_page_shows_every_report_figure_and_video(demo_folder):
     page = (demo_folder / "index.html").read_text()
     assert "<h1>Demo: direct code access, 40 trials</h1>" in page
@@ -64,6 +65,7 @@ def test_report_command_writes_the_page_and_refuses_a_missing_folder(tmp_path, c
     assert main(["report", str(tmp_path / "missing")]) == 2
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     CHROMIUM is None and os.environ.get("FALCON_REQUIRE_BROWSER") != "1", reason="no Chromium on this machine"
 )

@@ -32,6 +32,7 @@ def scenes_of_random_episodes(env_id: str, episodes: int = 6) -> list:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["Minefield-v0", "MinefieldContinuous-v0"])
 def test_no_ray_in_between_crosses_a_wall_or_a_mine(env_id):
     checked = 0

@@ -37,6 +37,7 @@ def agent():
     return TDFalcon(13, n_actions=5, seed=0)
 
 
+@pytest.mark.slow
 def test_mp4_has_the_expected_frames_codec_and_content(tmp_path, agent):
     out = tmp_path / "episodes.mp4"
     info = record_video(agent, MinefieldEnv(), out, episodes=2, seed=4, settings=SETTINGS, progress=False)

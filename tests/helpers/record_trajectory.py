@@ -1,6 +1,6 @@
 """Record a fixed-seed trajectory of Minefield-v0 for the regression test of the environment step.
 
-    python tests/physics_minefield/record_trajectory.py   # rewrites data/trajectory.npz
+    python tests/helpers/record_trajectory.py   # rewrites tests/physics_minefield/data/trajectory.npz
 
 The test replays the same actions and compares every observation, reward, mask and outcome,
 so a faster step cannot change what the environment computes.
@@ -16,7 +16,7 @@ from physics_minefield.env import MinefieldEnv
 
 STEPS = 20_000
 OUTCOMES = ("", "success", "mine", "timeout", "wall")
-PATH = Path(__file__).parent / "data" / "trajectory.npz"
+PATH = Path(__file__).resolve().parents[1] / "physics_minefield" / "data" / "trajectory.npz"
 
 
 def replay(actions: np.ndarray | None = None, seed: int = 0) -> dict[str, np.ndarray]:
