@@ -19,11 +19,13 @@ _ENV_FIELDS = dataclasses.fields(EnvConfig)
 
 def results_folder(args: argparse.Namespace) -> str:
     """The command's results folder: ``--out``, or when it is not given ``runs/COMMAND-YYYYmmdd-HHMMSS`` named
-    now (and set on ``args``, so that a stop's message names it too); a rerun resumes only with the same --out."""
+    now (``-2``, ``-3``, ... after it when a command of the same second made it), set on ``args`` so that a stop's
+    message names it too; a rerun resumes only with the same --out."""
     if args.out is None:
         import time
 
-        args.out = f"runs/{args.command}-{time.strftime('%Y%m%d-%H%M%S')}"
+        stem = f"runs/{args.command}-{time.strftime('%Y%m%d-%H%M%S')}"
+        args.out = next(name for n in range(1, 10_000) if not Path(name := stem + (f"-{n}" if n > 1 else "")).exists())
     return args.out
 
 

@@ -8,7 +8,7 @@ import textwrap
 import imageio_ffmpeg
 import numpy as np
 import pytest
-from commands import TINY, run_main
+from helpers.commands import TINY, run_main
 
 from falcon_core import ParameterError, TDFalcon
 from physics_minefield.lab import environments, recording
