@@ -404,3 +404,19 @@ def test_an_experiment_configuration_round_trips_through_its_record(tmp_path):
     config = ExperimentConfig(env=EnvConfig(kind=f"{world}:Walk", reward_range=(-0.01, 0.99)), trials=3)
     again = ExperimentConfig.from_dict(json.loads(json.dumps(config.to_dict())))
     assert again.to_dict() == config.to_dict()
+
+
+@pytest.mark.parametrize("given", ["Minefield-v0", None])
+def test_agent_for_refuses_what_is_not_an_environment_in_one_line(given):
+    with pytest.raises(ParameterError, match=r"env=.* is not allowed: expected a gymnasium.Env object"):
+        agent_for(given)
+
+
+def test_action_enumeration_with_rules_says_what_to_pass_before_anything_is_written(tmp_path, capsys):
+    rules = ROOT / "examples" / "minefield_rules.toml"
+    out = tmp_path / "out"
+    assert run_main(["train", "--agent", "ae", "--rules", rules, *QUICK, "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "complement_state" in err and "--param complement_state=all" in err and not out.exists()
+    args = ["train", "--agent", "ae", "--rules", rules, "--param", "complement_state=all", *QUICK, "--out", out]
+    assert run_main(args) == 0
