@@ -314,7 +314,7 @@ class EnvConfig:
     @property
     def steering(self) -> bool:
         """True for an environment with a continuous action (the continuous world's steering)."""
-        if self.given is None and self.kind in ("discrete", "continuous"):
+        if self.given is None and environments.is_stock(self.kind):
             return self.kind == "continuous" and self.controller != "moves"
         return isinstance(self.spaces()[1], gym.spaces.Box)
 

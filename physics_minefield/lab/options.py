@@ -11,7 +11,8 @@ import re
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from falcon_core import BPParameters, FalconParameters
+from falcon_core import BPParameters, FalconParameters, ParameterError
+from falcon_core.parameters import reward_range_pair
 from falcon_core.presets import PRESETS
 from physics_minefield.lab.config import AGENTS, BASELINES, DEEP_PARAMETERS, EXPERIMENT_DEFAULTS, EnvConfig
 from render.scene import frame_size_problem
@@ -189,14 +190,13 @@ class EnvArgs(argparse.Action):
 
 # ------------------------------------------------------------------------------- options from fields
 def pair(text: str) -> tuple[float, float]:
-    """An argument type: ``LO,HI``, two numbers with LO < HI (a range of rewards)."""
+    """An argument type: ``LO,HI``, two numbers with LO < HI (a range of rewards), checked as the agent checks it."""
     try:
-        low, high = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected LO,HI such as -1,0") from None
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected LO,HI, two finite numbers with LO < HI")
-    return low, high
+        return reward_range_pair("--reward-range", text.split(","))
+    except ParameterError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not allowed: expected LO,HI, two finite numbers with LO < HI, e.g. -1,0"
+        ) from None
 
 
 def bounds(text: str) -> list:

@@ -21,19 +21,18 @@ import traceback
 from collections.abc import Iterator
 from pathlib import Path
 
-import falcon_core
 from falcon_core import ParameterError
 from physics_minefield.errors import MinefieldError
-
-#: the folders whose code is not the user's: the package's own, the standard library, the installed packages
-_PACKAGE_NAMES = ("falcon_core", "physics_minefield", "render")
+from physics_minefield.lab.storage import SOURCE_PACKAGES
 
 
 def _library_folders() -> tuple[str, ...]:
-    folders = {Path(falcon_core.__file__).resolve().parent, Path(__file__).resolve().parents[1]}
-    spec = importlib.util.find_spec("render")
-    if spec is not None and spec.origin:
-        folders.add(Path(spec.origin).resolve().parent)
+    """The folders whose code is not the user's: the package's own, the standard library, the installed packages."""
+    folders = set()
+    for name in SOURCE_PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.origin:
+            folders.add(Path(spec.origin).resolve().parent)
     paths = sysconfig.get_paths()
     found = [paths.get(key) for key in ("stdlib", "platstdlib", "purelib", "platlib")]
     found += [*getattr(site, "getsitepackages", list)(), getattr(site, "getusersitepackages", str)()]
@@ -106,7 +105,7 @@ def _one_line(text: str) -> str:
 
 def _is_own(cls: type | None) -> bool:
     """Whether an environment class is one of the package's own."""
-    return cls is not None and cls.__module__.partition(".")[0] in _PACKAGE_NAMES
+    return cls is not None and cls.__module__.partition(".")[0] in SOURCE_PACKAGES
 
 
 def world_error(error: BaseException, subject: str = "the environment", cls: type | None = None) -> BaseException:
