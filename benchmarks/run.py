@@ -2,6 +2,7 @@
 
     python benchmarks/run.py                # everything but the large task (a few minutes)
     python benchmarks/run.py --quick        # smaller samples, no 3000-trial runs (into benchmarks/quick/)
+    python benchmarks/run.py --smoke        # the smallest samples that reach every figure (the tests' run)
     python benchmarks/run.py --large        # add the 64 x 64 field with 150 mines
 
 Medians of many calls; machines here are shared and noisy, so compare ratios within one run.
@@ -163,7 +164,8 @@ def stepper(env: gym.Env, rng: np.random.Generator) -> Callable[[], None]:
     return step
 
 
-def env_costs(repeats: int) -> dict:
+def env_costs(repeats: int, rounds: int = 40) -> dict:
+    """Median microseconds of a step and a reset of each world, and of the sensor filters' steps."""
     out = {}
     for name, env in (("discrete", MinefieldEnv()), ("continuous", MinefieldContinuousEnv())):
         out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
@@ -173,7 +175,7 @@ def env_costs(repeats: int) -> dict:
         ("noisy_filtered", MinefieldEnv(noise="sonar_gauss=0.5", sonar_filter=3)),
     ):  # the sensor noise and the line filter, on the discrete world
         out[f"{name}_step_us"] = median_us(stepper(env, np.random.default_rng(0)), repeats)
-    out.update(map_filter_costs(repeats))
+    out.update(map_filter_costs(repeats, rounds))
     return out
 
 
@@ -293,7 +295,8 @@ def training_step_costs(steps: int) -> dict | None:
     from physics_minefield.lab.baselines import TimedEnv
 
     env = TimedEnv(MinefieldEnv())
-    model = PPO("MlpPolicy", env, seed=0, verbose=0, device="cpu")
+    # PPO's defaults (a rollout of 2048 steps) unless the sample is shorter than one rollout
+    model = PPO("MlpPolicy", env, n_steps=min(2048, steps), batch_size=min(64, steps), seed=0, verbose=0, device="cpu")
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
     ppo = (time.perf_counter() - start) / steps * 1e6
@@ -365,6 +368,11 @@ def default_out(quick: bool) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller samples and no 3000-trial runs")
+    parser.add_argument(
+        "--smoke",
+        action="store_true",
+        help="--quick with the smallest samples that still reach every figure (the test suite's run)",
+    )
     parser.add_argument("--large", action="store_true", help="also the 64 x 64 field with 150 mines")
     parser.add_argument(
         "--out",
@@ -372,12 +380,13 @@ def main() -> None:
         "benchmarks/quick/results.json, so that a quick run never overwrites the committed figures)",
     )
     args = parser.parse_args()
+    args.quick = args.quick or args.smoke
     args.out = args.out or default_out(args.quick)
-    repeats = 300 if args.quick else 1000
+    repeats = 30 if args.smoke else 300 if args.quick else 1000
     data = transitions(2000)
-    result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick}
+    result: dict = {"versions": versions(), "repeats": repeats, "quick": args.quick, "smoke": args.smoke}
 
-    trials = 1000 if args.quick else 3000
+    trials = 200 if args.smoke else 1000 if args.quick else 3000
     print(f"agents trained {trials} trials on Minefield-v0 (seed 0): act + learn, median us per step, late trials")
     print(
         f"{'agent':>16} {'backend':>9} {'nodes':>6} {'agent us':>9} {'steady us':>9} {'cycle us':>9} {'run s':>7} "
@@ -473,7 +482,7 @@ def main() -> None:
         "Cost per cycle against network size",
     )
 
-    costs = training_step_costs(3000 if args.quick else 20000)
+    costs = training_step_costs(500 if args.smoke else 3000 if args.quick else 20000)
     result["training_steps"] = costs
     if costs is None:
         print("\nstable-baselines3 not installed (pip install '.[baselines]'): PPO comparison skipped")
@@ -486,12 +495,12 @@ def main() -> None:
         )
 
     print("\nenvironment")
-    result["env"] = env_costs(repeats)
+    result["env"] = env_costs(repeats, 4 if args.smoke else 40)
     for key, value in result["env"].items():
         print(f"  {key}: {value:.1f}")
 
     print("\nrendering at 512 x 512")
-    result["render"] = render_costs(200 if args.quick else 600)
+    result["render"] = render_costs(20 if args.smoke else 200 if args.quick else 600)
     fps = result["render"]
     print(f"  draw only {fps['draw_fps']:.0f} frames/s; draw + H.264 {fps['draw_encode_h264_fps']:.0f} frames/s")
 

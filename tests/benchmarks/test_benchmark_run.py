@@ -1,4 +1,4 @@
-"""The benchmark script's quick mode runs to the end through the package's own interface.
+"""The benchmark script's smoke mode (its quick mode on the smallest samples) runs to the end through the package's own interface.
 
 Before the fix it drove the kernel directly past 256 nodes over stale arrays and crashed with a
 segmentation fault (or glibc's heap-corruption abort) in 4 of 4 runs. Nothing here asserts a
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_quick_benchmark_runs_and_writes_finite_figures(tmp_path):
     out = tmp_path / "results.json"
     run = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--out", str(out)],
+        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--smoke", "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=600,
@@ -29,7 +29,7 @@ def test_quick_benchmark_runs_and_writes_finite_figures(tmp_path):
     )
     assert run.returncode == 0, run.stderr[-3000:]
     result = json.loads(out.read_text())
-    assert result["quick"] is True
+    assert result["quick"] is True and result["smoke"] is True
     trained = result["trained"]
     assert {key.split(" (")[0] for key in trained} == {"DA robust", "DA paper", "AE shared pass", "AE literal", "BP"}
     for row in trained.values():
