@@ -35,15 +35,23 @@ class Agent(Protocol):
     backend: str
 
     @property
-    def n_nodes(self) -> int: ...
+    def n_nodes(self) -> int:
+        """The agent's size: committed nodes (TD-FALCON) or hidden units (the back-propagation Q-learner)."""
+        ...
 
     @property
-    def epsilon(self) -> float: ...
+    def epsilon(self) -> float:
+        """The probability that the next exploring ``act`` picks a random valid action."""
+        ...
 
     @property
-    def last_decision(self) -> Decision: ...
+    def last_decision(self) -> Decision:
+        """What the last ``act`` did: its winning node, that node's Q and whether it explored."""
+        ...
 
-    def act(self, state: object, mask: object = None, explore: bool = True) -> object: ...
+    def act(self, state: object, mask: object = None, explore: bool = True) -> object:
+        """The action for ``state`` among those ``mask`` allows (all when None), exploring when ``explore``."""
+        ...
 
     def learn(
         self,
@@ -54,11 +62,18 @@ class Agent(Protocol):
         terminated: bool,
         next_mask: object = None,
         truncated: bool = False,
-    ) -> float: ...
+    ) -> float:
+        """Learn from one transition and return its Q target (a truncated step bootstraps, a terminated one does
+        not)."""
+        ...
 
-    def q_value(self, state: object, action: object) -> float: ...
+    def q_value(self, state: object, action: object) -> float:
+        """The agent's Q value of ``action`` in ``state``, without learning or exploring."""
+        ...
 
-    def save(self, path: str | os.PathLike) -> None: ...
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the agent to ``path`` as a NumPy archive (no pickle) that its class's ``load`` reads back."""
+        ...
 
 
 class DiscreteAgent:

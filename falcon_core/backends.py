@@ -95,15 +95,21 @@ class FalconBackend(Protocol):
     """
 
     @property
-    def last_decision(self) -> Decision: ...
+    def last_decision(self) -> Decision:
+        """What the last ``act`` did: the winning node (None if it explored), its Q, whether it explored."""
+        ...
 
-    def act(self, state: object, mask: object, explore: bool) -> int | np.ndarray: ...
+    def act(self, state: object, mask: object, explore: bool) -> int | np.ndarray:
+        """The action of the node that wins ``state`` among the valid actions, or an explored one."""
+        ...
 
     def learn(self, *transition: object) -> float:
         """(state, action, reward, next_state, done, next_mask) -> the new Q."""
         ...
 
-    def q_value(self, state: object, action: object) -> float: ...
+    def q_value(self, state: object, action: object) -> float:
+        """The network's Q value of ``action`` in ``state``: the Q of the node that wins them."""
+        ...
 
 
 def falcon_backend(agent: TDFalcon) -> FalconBackend:

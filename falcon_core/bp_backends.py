@@ -32,18 +32,26 @@ class BPWeights:
 class BPChecks(Protocol):
     """The learner's input checks a backend applies (each raises the error that names the input)."""
 
-    def state(self, state: object, name: str) -> np.ndarray: ...
+    def state(self, state: object, name: str) -> np.ndarray:
+        """``state`` as a float vector of the learner's length, or the error that names ``name``."""
+        ...
 
-    def mask(self, mask: object, name: str) -> np.ndarray: ...
+    def mask(self, mask: object, name: str) -> np.ndarray:
+        """``mask`` as a boolean vector with a valid action, or the error that names ``name``."""
+        ...
 
 
 class BPBackend(Protocol):
     """What ``BPQLearner`` asks of a backend."""
 
     @property
-    def last_decision(self) -> Decision: ...
+    def last_decision(self) -> Decision:
+        """What the last ``act`` did: no node, the greedy action's Q, and whether it explored."""
+        ...
 
-    def act(self, state: object, mask: object, explore: bool, epsilon: float) -> int: ...
+    def act(self, state: object, mask: object, explore: bool, epsilon: float) -> int:
+        """The valid action of highest Q, or with probability ``epsilon`` when ``explore`` a random valid one."""
+        ...
 
     def learn(
         self, state: object, action: int, reward: float, next_state: object, done: bool, next_mask: object
@@ -51,10 +59,12 @@ class BPBackend(Protocol):
         """One online backprop step toward the TD target of a checked action and reward; returns the target."""
         ...
 
-    def q_value(self, state: np.ndarray, action: int) -> float: ...
+    def q_value(self, state: np.ndarray, action: int) -> float:
+        """The network's Q value of ``action`` in ``state``."""
+        ...
 
 
-class BPReference:
+class BPReference(BPBackend):
     """The NumPy backend: the forward pass, the TD target and online backprop with momentum, as equations."""
 
     def __init__(self, weights: BPWeights, params: object, state_dim: int, checks: BPChecks, rng: np.random.Generator):
@@ -121,7 +131,7 @@ class BPReference:
         return out, hidden
 
 
-class BPCompiled:
+class BPCompiled(BPBackend):
     """The compiled backend: the kernel takes inputs in its own form (a float64 state of the right length, a
     boolean mask or None) at C speed and answers a sentinel for any other, which is then checked (raising if
     it is wrong) and converted once."""

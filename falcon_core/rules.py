@@ -58,6 +58,7 @@ class Rule:
         return out
 
     def action_text(self) -> str:
+        """The rule's action in words: its name, or each continuous entry's range."""
         if isinstance(self.action, tuple):
             names = self.action_names or tuple(f"a[{i}]" for i in range(len(self.action)))
             return ", ".join(f"{n} in [{lo:.2f}, {hi:.2f}]" for n, (lo, hi) in zip(names, self.action))

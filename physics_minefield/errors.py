@@ -12,8 +12,20 @@ class MinefieldError(ValueError):
     """An environment argument or option outside what is allowed; the message names it, the range and the value."""
 
 
+class Constraint:
+    """What an argument is checked against: the values it allows, and those values in an error's words."""
+
+    def allowed(self) -> str:
+        """The allowed values as an error message names them ("an integer in [4, 256]")."""
+        raise NotImplementedError
+
+    def accepts(self, value: object) -> bool:
+        """Whether ``value`` is allowed (a bool is never a number here)."""
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class Integer:
+class Integer(Constraint):
     """An integer in [low, high] (None: unbounded)."""
 
     low: int | None = None
@@ -31,7 +43,7 @@ class Integer:
 
 
 @dataclass(frozen=True)
-class Real:
+class Real(Constraint):
     """A finite number in [low, high] ((low, high] with ``low_open``)."""
 
     low: float | None = None
@@ -54,7 +66,7 @@ class Real:
 
 
 @dataclass(frozen=True)
-class OneOf:
+class OneOf(Constraint):
     """One of a few named choices."""
 
     choices: tuple
@@ -66,7 +78,7 @@ class OneOf:
         return isinstance(value, type(self.choices[0])) and value in self.choices
 
 
-def check(name: str, value: object, rule: Integer | Real | OneOf) -> object:
+def check(name: str, value: object, rule: Constraint) -> object:
     """Return ``value`` when ``rule`` accepts it, else raise a MinefieldError naming the parameter."""
     if not rule.accepts(value):
         raise MinefieldError(f"{name}={value!r} is not allowed: expected {rule.allowed()}")
