@@ -193,7 +193,13 @@ class NoiseModel:
 
 
 def parse_noise(spec: str) -> tuple[NoiseModel, ...]:
-    """Parse ``"name=value,..."`` into noise models, refusing unknown names and bad levels."""
+    """Parse ``"name=value,..."`` into noise models, refusing unknown names and bad levels.
+
+    >>> parse_noise("sonar_gauss=0.5, bearing_flip=0.1")
+    (NoiseModel(name='sonar_gauss', level=0.5), NoiseModel(name='bearing_flip', level=0.1))
+    >>> parse_noise("")
+    ()
+    """
     if not isinstance(spec, str):
         raise MinefieldError(f"noise={spec!r} is not allowed: expected a string such as 'sonar_gauss=0.5' ('': none)")
     models = []

@@ -100,7 +100,15 @@ def _static_layer(cells: int, mines: tuple, mine_radius: float, target: tuple, s
 
 
 def draw_scene(scene: Scene, size: int = 512) -> np.ndarray:
-    """Draw ``scene`` into a new ``(size, size, 3)`` RGB ``uint8`` frame."""
+    """Draw ``scene`` into a new ``(size, size, 3)`` RGB ``uint8`` frame.
+
+    >>> from render import Scene
+    >>> scene = Scene(size=8, mines=((2.5, 3.5),), mine_radius=0.4, target=(6.5, 6.5), vehicle=(1.5, 1.5),
+    ...               vehicle_radius=0.3, heading=0.0, hud="step 0")
+    >>> frame = draw_scene(scene, size=256)
+    >>> frame.shape, frame.dtype
+    ((256, 256, 3), dtype('uint8'))
+    """
     problem = frame_size_problem(size)
     if problem:
         raise RenderError(f"size={problem}")
