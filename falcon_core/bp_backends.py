@@ -67,6 +67,8 @@ class BPBackend(Protocol):
 class BPReference(BPBackend):
     """The NumPy backend: the forward pass, the TD target and online backprop with momentum, as equations."""
 
+    last_decision: Decision = Decision(None, None, False)  # a plain attribute here, set by every act
+
     def __init__(self, weights: BPWeights, params: object, state_dim: int, checks: BPChecks, rng: np.random.Generator):
         self.weights, self.p, self.state_dim, self.checks, self.rng = weights, params, state_dim, checks, rng
         self.last_decision = Decision(None, None, False)

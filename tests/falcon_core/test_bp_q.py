@@ -1,9 +1,11 @@
-"""The backprop Q-learning baseline and the epsilon schedule."""
+"""The backprop Q-learning baseline (bp_q.py): it learns, saves and loads, refuses bad parameters, inputs and
+damaged archives in one line naming them."""
 
 import numpy as np
 import pytest
+from helpers.archives import rewrite
 
-from falcon_core import BPQLearner, EpsilonSchedule, ParameterError, load_agent
+from falcon_core import AgentFileError, BPQLearner, ParameterError, load_agent
 
 
 def test_bp_learns_which_action_pays_in_each_state():
@@ -51,16 +53,25 @@ def test_bp_rejects_bad_states_and_actions():
         agent.learn([0.1, 0.2, 0.3], 5, 0.0, [0.1, 0.2, 0.3], True)
 
 
-def test_epsilon_schedule_is_the_papers():
-    schedule = EpsilonSchedule()
-    assert schedule.value == 0.5
-    for _ in range(100):
-        schedule.step()
-    assert schedule.value == pytest.approx(0.45)
-    for _ in range(890):
-        schedule.step()
-    assert schedule.value == pytest.approx(0.005)
-    schedule.step()
-    assert schedule.value == 0.005
-    with pytest.raises(ParameterError, match="epsilon_floor"):
-        EpsilonSchedule(start=0.1, floor=0.2)
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_bp_refuses_a_negative_action_and_a_nan_reward(backend):
+    agent = BPQLearner(3, 5, seed=0, backend=backend)
+    with pytest.raises(ParameterError, match="action=-1"):
+        agent.q_value(np.zeros(3), -1)
+    with pytest.raises(ParameterError, match="reward"):
+        agent.learn(np.zeros(3), 1, float("nan"), np.zeros(3), False)
+
+
+def test_a_hidden_layer_larger_than_the_memory_is_refused_naming_hidden_not_state_dim():
+    with pytest.raises(ParameterError, match="^hidden=1000000000 is not allowed: its arrays would take .* GiB"):
+        BPQLearner(13, 5, hidden=10**9)
+
+
+@pytest.mark.parametrize(
+    "arrays", [lambda a: a.__setitem__("w1", np.full_like(a["w1"], np.nan)), lambda a: a.__setitem__("w1", a["w1"][:3])]
+)
+def test_a_damaged_bp_archive_is_an_agent_file_error(tmp_path, arrays):
+    BPQLearner(13, 5, seed=0).save(tmp_path / "bp.npz")
+    path = rewrite(tmp_path / "bp.npz", tmp_path / "damaged.npz", arrays=arrays)
+    with pytest.raises(AgentFileError, match="'w1'"):
+        load_agent(path)

@@ -1,7 +1,9 @@
-"""Rules out of a network and into one: exact intervals, round trips, refusals."""
+"""Rules out of a network and into one (rules.py): exact intervals read from the live weights, round trips,
+refusals."""
 
 import numpy as np
 import pytest
+from helpers.agents import BACKENDS, growing_agent
 
 from falcon_core import ParameterError, TDFalcon
 from falcon_core.rules import parse_rules
@@ -133,3 +135,13 @@ def test_the_fate_of_each_inserted_rule_is_known_and_saved(backend, tmp_path):
     agent.save(path)
     assert TDFalcon.load(path).rule_fates() == agent.rule_fates()
     assert TDFalcon(4, n_actions=2).rule_fates() == []  # nothing inserted, nothing to tell
+
+
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_rules_and_insert_rules_read_the_live_weights(backend_name):
+    agent = growing_agent(backend_name, 63)
+    agent.learn([0.0], 0, 1.0, [0.0], True)
+    q_of_node_0 = agent.rules()[0].q
+    assert q_of_node_0 == pytest.approx(0.375)
+    agent.insert_rules([])  # writes the network back: the learned node must survive
+    np.testing.assert_allclose(agent.art.weights(2)[0], [0.375, 0.1484375])

@@ -1,22 +1,13 @@
-"""Each switch of direct code access changes what it should, on hand-built networks."""
+"""Each switch of direct code access changes what it should, on hand-built networks (the switches of reference.py's
+per-step path and the kernel's twin of it; the complement coding, exploration lattice, noisy preset and retired
+switches are tested in test_coding.py, test_equations.py, test_presets.py and test_parameters.py)."""
 
 import numpy as np
 import pytest
+from helpers.agents import BACKENDS, network
 
 from falcon_core import TDFalcon
-from falcon_core.backends import backend
-from falcon_core.errors import ParameterError
 from falcon_core.reference import Reference
-
-
-def network(agent: TDFalcon, nodes: list[tuple[list[float], int, float]]) -> None:
-    """Set committed nodes (coded state weights, action, Q) and the uncommitted node."""
-    dim = agent.art.channels[0].field_dim
-    w1 = np.array([n[0] for n in nodes] + [[1.0] * dim])
-    w2 = np.array([np.eye(agent.n_actions)[n[1]] for n in nodes] + [[1.0] * agent.n_actions])
-    w3 = np.array([[n[2], 1.0 - n[2]] for n in nodes] + [[1.0, 1.0]])
-    agent.art.set_weights([w1, w2, w3])
-
 
 STATE = np.array([0.6, 0.4])  # coded with both entries complemented: (0.6, 0.4, 0.4, 0.6)
 
@@ -48,14 +39,6 @@ def test_verification_resets_a_winner_whose_lookup_is_below_its_readout_minus_d(
         network(agent, nodes)
         agent.act(STATE, explore=False)
         assert agent.last_decision.node == node  # 0.2 < 0.9 - 0.25 resets node 0; 0.2 >= 0.9 - 0.8 keeps it
-
-
-def test_complement_coded_entries_double_the_field():
-    assert TDFalcon(13, n_actions=5, complement_state="none").art.channels[0].field_dim == 13
-    assert TDFalcon(13, n_actions=5, complement_state=(0, 1, 2, 3, 4)).art.channels[0].field_dim == 18
-    assert TDFalcon(13, n_actions=5, complement_state="all").art.channels[0].field_dim == 26
-    agent = TDFalcon(3, n_actions=2, complement_state=(1,))
-    np.testing.assert_allclose(agent.art.code(0, [0.2, 0.7, 0.1]), [0.2, 0.7, 0.1, 0.3])
 
 
 def test_q_window_makes_a_new_node_for_a_clearly_worse_target():
@@ -110,38 +93,6 @@ def test_lookups_with_and_without_vigilance():
     assert values == {True: 0.5, False: 0.8}
 
 
-def one_steering_node(backend: str, **params: object) -> TDFalcon:
-    """A continuous-action agent with one node: state box around 0.5, steering 0.30, Q 0.6."""
-    agent = TDFalcon(
-        1, action_dim=1, seed=0, preset="continuous", rho=(0.5, 0.5, 0.0), q_window=None, backend=backend, **params
-    )
-    w1 = np.array([[0.4, 0.4], [1.0, 1.0]])  # 0.4 <= s <= 0.6
-    w2 = np.array([[0.30, 0.70], [1.0, 1.0]])  # the steering 0.30 exactly
-    w3 = np.array([[0.6, 0.4], [1.0, 1.0]])
-    agent.art.set_weights([w1, w2, w3])
-    return agent
-
-
-@pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_exploration_on_a_lattice_draws_only_its_points(backend):
-    """``explore_lattice=5``: every random steering, explored or for a state no node holds, is 0, 0.25, ... 1."""
-    s = np.array([0.5])
-    for kwargs in ({"epsilon_start": 1.0, "epsilon_floor": 1.0}, {"epsilon_start": 0.0, "epsilon_floor": 0.0}):
-        lattice = TDFalcon(1, action_dim=1, seed=0, explore_lattice=5, backend=backend, **kwargs)
-        draws = {float(lattice.act(s)[0]) for _ in range(200)}  # no node is committed: every action is random
-        assert draws == {0.0, 0.25, 0.5, 0.75, 1.0}
-    uniform = TDFalcon(1, action_dim=1, seed=0, backend=backend, epsilon_start=1.0, epsilon_floor=1.0)
-    assert len({float(uniform.act(s)[0]) for _ in range(200)}) == 200
-
-
-def test_the_exploration_lattice_is_refused_where_it_means_nothing():
-    with pytest.raises(ParameterError, match="explore_lattice=5 has no effect with discrete actions"):
-        TDFalcon(2, n_actions=3, explore_lattice=5)
-    for bad in (1, 2.5, True):
-        with pytest.raises(ParameterError, match="explore_lattice"):
-            TDFalcon(2, action_dim=1, explore_lattice=bad)
-
-
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low(backend):
     """Node 0 (general, Q 1) proposes 0.2; the look-up of 0.2 lands on node 1 (specific, Q 0): node 0 is reset."""
@@ -159,36 +110,7 @@ def test_continuous_verification_rejects_a_steering_whose_looked_up_q_is_too_low
     assert winners[None] == 0 and winners[0.25] != 0 and winners[1.0] == 0
 
 
-@pytest.mark.parametrize("backend", ["numpy", "compiled"])
-def test_the_noisy_preset_moves_a_state_box_a_fifth_of_the_way_toward_a_new_sample(backend):
-    """Slow state learning (beta 0.2): one misread sample cannot stretch a node's box all the way to it."""
-    lows = {}
-    for preset in ("robust", "noisy"):
-        agent = TDFalcon(2, n_actions=2, preset=preset, seed=0, backend=backend)
-        agent.learn([0.5, 0.5], 0, 1.0, [0.5, 0.5], True)  # commits node 0 at the point (0.5, 0.5), Q 1
-        agent.learn([0.0, 0.5], 0, 1.0, [0.0, 0.5], True)  # the same outcome from a state outside its box
-        assert agent.n_nodes == 1
-        lows[preset] = agent.art.weights(0)[0].copy()
-    np.testing.assert_allclose(lows["robust"], [0.0, 0.5, 0.5, 0.5])  # fast learning: the box reaches 0
-    np.testing.assert_allclose(lows["noisy"], [0.4, 0.5, 0.5, 0.5])  # a fifth of the way: 0.5 -> 0.4
-    assert agent.params.containment == 0.96
-
-
-@pytest.mark.parametrize("backend", ["numpy", "compiled"])
-def test_under_the_noisy_preset_a_node_whose_q_reached_one_can_still_lose_it(backend):
-    """The two-sided bound: a failure lowers a Q of 1, which the paper's bound (robust) leaves at 1."""
-    q = {}
-    for preset in ("robust", "noisy"):
-        agent = TDFalcon(2, n_actions=2, preset=preset, seed=0, backend=backend, q_window=None)
-        network(agent, [([0.5, 0.3, 0.3, 0.5], 1, 1.0)])  # a box holding STATE, action 1, Q 1
-        agent.learn(STATE, 1, 0.0, STATE, False)  # no reward, and the next state is worth Q 1: TD -0.1
-        assert agent.n_nodes == 1
-        q[preset] = agent.q_value(STATE, 1)
-    assert q["robust"] == 1.0
-    assert q["noisy"] == pytest.approx(0.95)  # Q + a TD Q = 1 + 0.5 (0 + 0.9 x 1 - 1) x 1
-
-
-@pytest.mark.parametrize("backend_name", ["numpy"] + (["compiled"] if backend() == "compiled" else []))
+@pytest.mark.parametrize("backend_name", BACKENDS)
 def test_a_continuous_lookup_through_containing_boxes_skips_a_box_that_misses_the_state(backend_name):
     """Q(0.5, 0.5): node 0's state box [0.55, 0.7] misses 0.5 (containment 0.94) but wins the choice
     (0.842 against 0.8); node 1's box [0.2, 0.8] holds it. Both propose the action box [0.4, 0.6]."""
@@ -207,23 +129,3 @@ def test_a_continuous_lookup_through_containing_boxes_skips_a_box_that_misses_th
         w3 = np.array([[0.9, 0.1], [0.3, 0.7], [1.0, 1.0]])
         agent.art.set_weights([w1, w2, w3])
         assert agent.q_value([0.5], [0.5]) == pytest.approx(q)
-
-
-@pytest.mark.parametrize(("name", "kept", "other"), [("td_rule", "q", "sarsa"), ("perfect_mismatch", False, True)])
-def test_an_agent_saved_with_a_switch_retired_in_0_4_loads_only_with_the_value_it_now_has(tmp_path, name, kept, other):
-    """Version 0.3 saved ``td_rule`` and ``perfect_mismatch`` with every agent: its files load, unless they used the
-    value that is gone, which is refused in one line naming the version to install."""
-    from falcon_core.io import AgentFileError, load_archive, save_archive
-
-    agent = TDFalcon(3, n_actions=2, seed=4)
-    state = np.array([0.2, 0.5, 0.9])
-    agent.learn(state, agent.act(state), 1.0, state, True)
-    agent.save(tmp_path / "now.npz")
-    header, arrays = load_archive(tmp_path / "now.npz")
-    for value, file in ((kept, "kept.npz"), (other, "other.npz")):
-        old = {**header, "parameters": {**header["parameters"], name: value}}
-        save_archive(tmp_path / file, {k: v for k, v in old.items() if not k.startswith("format")}, arrays)
-    loaded = TDFalcon.load(tmp_path / "kept.npz")
-    assert loaded.n_nodes == 1 and loaded.act(state, explore=False) == agent.act(state, explore=False)
-    with pytest.raises(AgentFileError, match=rf"{name}={other!r}: .*version 0.4 removed.*install version 0.3"):
-        TDFalcon.load(tmp_path / "other.npz")

@@ -1,5 +1,8 @@
-"""TD-FALCON: direct code access, action enumeration, bounded TD learning, validation, save and load."""
+"""TD-FALCON (td_falcon.py): direct code access, action enumeration, bounded TD learning, validation, save and load,
+and its parameters as a user sees them: every one an explicit, documented keyword, and get_params / set_params in
+scikit-learn's convention."""
 
+import inspect
 import os
 
 import numpy as np
@@ -8,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from falcon_core import AgentFileError, FalconParameters, ParameterError, TDFalcon
+from falcon_core.parameters import PARAMETER_NAMES
 from falcon_core.presets import PRESETS
 
 
@@ -257,7 +261,7 @@ def test_unbounded_rule():
 
 
 def test_paper_preset_is_exactly_spec_section_2():
-    """Every value of the paper preset as the paper gives them (docs/method.md); no switch of the default leaks in."""
+    """The paper preset holds the paper's values (docs/explanation/method.md); no switch of the default leaks in."""
     p = TDFalcon(13, n_actions=5, preset="paper").params
     assert p.alpha == (0.1, 0.001, 0.001) and p.beta == (1.0, 1.0, 1.0)
     assert p.gamma == pytest.approx((1 / 3, 1 / 3, 1 / 3)) and p.rho == (0.25, 0.2, 0.5)
@@ -284,3 +288,40 @@ def test_presets_round_trip_through_save_and_load(tmp_path, preset):
     agent.save(tmp_path / "p.npz")
     twin = TDFalcon.load(tmp_path / "p.npz")
     assert twin.preset == preset and twin.params == agent.params
+
+
+def test_the_signature_and_the_docstring_name_every_parameter():
+    signature = inspect.signature(TDFalcon)
+    doc = inspect.getdoc(TDFalcon)
+    for name in PARAMETER_NAMES:
+        assert signature.parameters[name].kind is inspect.Parameter.KEYWORD_ONLY
+        assert f"\n    {name}: " in doc or f"\n{name}: " in doc.replace("    ", ""), name
+    assert set(PARAMETER_NAMES) == {f for f in FalconParameters.__dataclass_fields__}
+
+
+def test_get_params_rebuilds_an_agent_that_makes_the_same_decisions():
+    agent = TDFalcon(4, n_actions=3, seed=5, preset="noisy", containment=0.9, loop_break=2)
+    twin = TDFalcon(**agent.get_params())
+    assert twin.params == agent.params and twin.get_params() == agent.get_params()
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        state, following = rng.random(4), rng.random(4)
+        action = agent.act(state)
+        assert twin.act(state) == action
+        reward = float(rng.random())
+        assert agent.learn(state, action, reward, following, False) == twin.learn(
+            state, action, reward, following, False
+        )
+    assert agent.n_nodes == twin.n_nodes > 1
+
+
+def test_set_params_changes_an_untrained_agent_and_refuses_a_trained_one():
+    agent = TDFalcon(2, n_actions=2, seed=0, preset="noisy")
+    assert agent.set_params(rho=(0.5, 0.2, 0.75)) is agent
+    assert agent.params.rho == (0.5, 0.2, 0.75) and agent.params.beta == (0.2, 1.0, 1.0)  # the preset's stay
+    with pytest.raises(ParameterError, match="rho"):
+        agent.set_params(rho=(2.0, 0.2, 0.75))
+    state = np.array([0.3, 0.6])
+    agent.learn(state, 0, 1.0, state, True)
+    with pytest.raises(ParameterError, match="set_params is not allowed on an agent that has learned"):
+        agent.set_params(discount=0.5)

@@ -1,4 +1,4 @@
-"""Videos: frame counts, codec, content, the vehicle's drawn position, and clean failures."""
+"""Videos (video.py, and the recordings that write them): frame counts, codec, content, tiles, and clean failures."""
 
 import re
 import subprocess
@@ -9,10 +9,8 @@ import pytest
 
 from falcon_core import TDFalcon
 from physics_minefield import MinefieldEnv
-from physics_minefield.lab.recording import VideoSettings, play_episode, record_video
-from render.draw import VEHICLE, Geometry, draw_scene
+from physics_minefield.lab.recording import VideoSettings, record_video
 from render.errors import RenderError
-from render.still import save_png
 from render.video import VideoWriter
 
 SETTINGS = VideoSettings(fps=10, size=128, move_seconds=0.3, end_seconds=0.5)  # 3 frames a move, 5 end frames
@@ -32,11 +30,6 @@ def codec(path) -> str:
     return re.search(r"Video: (\w+)", probe.stderr).group(1)
 
 
-@pytest.fixture(scope="module")
-def agent():
-    return TDFalcon(13, n_actions=5, seed=0)
-
-
 @pytest.mark.slow
 def test_mp4_has_the_expected_frames_codec_and_content(tmp_path, agent):
     out = tmp_path / "episodes.mp4"
@@ -49,18 +42,6 @@ def test_mp4_has_the_expected_frames_codec_and_content(tmp_path, agent):
     per_move = SETTINGS.frames_per_move
     decisions = frames[per_move - 1 : info["moves"][0] * per_move : per_move]
     assert all(np.abs(a.astype(int) - b).sum() > 0 for a, b in zip(decisions, decisions[1:]))
-
-
-def test_drawn_vehicle_follows_the_episode(agent):
-    env = MinefieldEnv()
-    scenes, _ = play_episode(agent, env, seed=2, trial=1)
-    geometry = Geometry(16, 256)
-    for scene in scenes:
-        frame = draw_scene(scene, 256).astype(int)
-        close = np.abs(frame - np.array(VEHICLE)).sum(axis=2) < 30
-        ys, xs = np.nonzero(close)
-        px = np.array(geometry.point(scene.vehicle)) / 16.0
-        assert abs(xs.mean() - px[0]) < 4 and abs(ys.mean() - px[1]) < 4
 
 
 @pytest.mark.parametrize("suffix", [".webm", ".avi"])
@@ -99,26 +80,10 @@ def test_tiled_video(tmp_path, agent):
     assert len(frames) == max(m * SETTINGS.frames_per_move for m in info["moves"]) + SETTINGS.end_frames
 
 
-def test_png_still(tmp_path):
-    env = MinefieldEnv()
-    env.reset(seed=0)
-    path = save_png(draw_scene(env.scene(), 128), tmp_path / "field.png")
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with pytest.raises(RenderError, match=".png"):
-        save_png(draw_scene(env.scene(), 128), tmp_path / "field.jpg")
-
-
-@pytest.mark.parametrize("size", [63, 65, 32])
-def test_draw_refuses_bad_sizes(size):
-    env = MinefieldEnv()
-    env.reset(seed=0)
-    with pytest.raises(RenderError, match="size"):
-        draw_scene(env.scene(), size)
-
-
 def test_a_comparison_video_has_a_tile_per_agent_on_the_same_field(tmp_path):
     """Two agents, one noisy field: two tiles side by side whose mines are drawn in the same places."""
-    from physics_minefield.lab.config import EnvConfig, ExperimentConfig
+    from physics_minefield.lab.config import ExperimentConfig
+    from physics_minefield.lab.env_config import EnvConfig
     from physics_minefield.lab.recording import record_comparison
     from render.draw import MINE
 
@@ -134,14 +99,3 @@ def test_a_comparison_video_has_a_tile_per_agent_on_the_same_field(tmp_path):
     mines = [np.all(np.abs(tile - np.array(MINE)) < 25, axis=2)[20:] for tile in (left, right)]  # below the HUD
     overlap = (mines[0] & mines[1]).sum() / max((mines[0] | mines[1]).sum(), 1)
     assert mines[0].sum() > 50 and overlap > 0.8
-
-
-def test_noisy_rays_show_where_the_reading_puts_the_obstacle():
-    env = MinefieldEnv(noise="sonar_gauss=1.0")
-    env.reset(seed=2)
-    rays = env.scene().rays
-    assert all(ray.sensed is not None for ray in rays)
-    assert any(np.hypot(*np.subtract(ray.sensed, ray.end)) > 0.1 for ray in rays)
-    clean = MinefieldEnv()
-    clean.reset(seed=2)
-    assert all(ray.sensed is None for ray in clean.scene().rays)

@@ -1,6 +1,7 @@
-"""Rays between two decisions are cast from the pose in between: none crosses a wall or a mine, and at a decision
-the cast agrees with the environment's own (pymunk) ray. Before, a ray joined interpolated end points and crossed
-walls during turns."""
+"""The scene the renderer draws (scene.py): rays between two decisions are cast from the pose in between, so none
+crosses a wall or a mine, and at a decision the cast agrees with the environment's own (pymunk) ray (before, a ray
+joined interpolated end points and crossed walls during turns); a noisy ray carries where its reading puts the
+obstacle."""
 
 import math
 
@@ -8,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import physics_minefield  # noqa: F401  (registers the ids)
+from physics_minefield import MinefieldEnv  # importing the package registers the ids gym.make takes
 from render.scene import cast, interpolate
 
 
@@ -55,3 +56,14 @@ def test_no_ray_in_between_crosses_a_wall_or_a_mine(env_id):
                         assert np.linalg.norm(start + u * seg - mine) >= before.mine_radius - 1e-6
                     checked += 1
     assert checked > 300
+
+
+def test_noisy_rays_show_where_the_reading_puts_the_obstacle():
+    env = MinefieldEnv(noise="sonar_gauss=1.0")
+    env.reset(seed=2)
+    rays = env.scene().rays
+    assert all(ray.sensed is not None for ray in rays)
+    assert any(np.hypot(*np.subtract(ray.sensed, ray.end)) > 0.1 for ray in rays)
+    clean = MinefieldEnv()
+    clean.reset(seed=2)
+    assert all(ray.sensed is None for ray in clean.scene().rays)

@@ -1,77 +1,38 @@
-"""Random arguments for TDFalcon, BPQLearner, act and learn, and random damage to saved agents: every case either
-works or is refused with the package's documented error (ParameterError; AgentFileError for a file). Derandomized,
-so CI sees the same cases every run."""
+"""Agent files (io.py): whatever is wrong with a saved agent, truncated, flipped, or an array of another kind,
+shape or range, loading it is an AgentFileError naming the file, or an agent that acts and learns. The test of
+integer weights failed before its fix; the fuzz test is derandomized, so CI sees the same cases every run."""
 
 import json
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from helpers.agents import STATE, discrete
+from helpers.archives import rewrite
+from helpers.fuzz import ANY, FUZZ
+from hypothesis import given
 from hypothesis import strategies as st
 
-from falcon_core import AgentFileError, BPQLearner, FalconParameters, ParameterError, TDFalcon, load_agent
+from falcon_core import AgentFileError, BPQLearner, TDFalcon, load_agent
 
-FUZZ = settings(derandomize=True, max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
-#: values of every kind a caller may pass by mistake
-ANY = st.one_of(
-    st.none(),
-    st.booleans(),
-    st.integers(-3, 40),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=6),
-    st.lists(st.one_of(st.integers(-2, 30), st.floats(-1, 2)), max_size=4),
-    st.sampled_from(["all", "none", "direct", "upper", "both", "q", "terminal", "bootstrap", "absorbing"]),
+@pytest.mark.parametrize(
+    "make, weights", [(discrete, ("w0", "w1", "w2")), (lambda: BPQLearner(13, 5, seed=0), ("w1",))]
 )
-PARAMETERS = [f.name for f in FalconParameters.__dataclass_fields__.values()]
-VECTORS = st.one_of(
-    ANY,
-    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=13, max_size=13).map(np.array),
-    st.lists(st.floats(0, 1), min_size=13, max_size=13),
-    st.lists(st.floats(0, 1), min_size=13, max_size=13).map(lambda v: np.array(v, dtype=np.float32)),
-    st.lists(st.integers(-1, 2), min_size=5, max_size=5).map(lambda v: np.array(v, dtype=np.int8)),
-    st.lists(st.booleans(), min_size=5, max_size=5),
-)
+def test_an_archive_whose_weights_were_rewritten_as_integers_is_refused(tmp_path, make, weights):
+    agent = make()
+    for _ in range(20):
+        agent.learn(STATE, agent.act(STATE), 0.5, STATE, False)
+    agent.save(tmp_path / "agent.npz")
 
+    def as_integers(arrays):
+        for name in weights:
+            arrays[name] = arrays[name].astype(np.int64)  # 0 and 1: inside every bound the loader checks
 
-@FUZZ
-@given(st.dictionaries(st.sampled_from(PARAMETERS), ANY, max_size=4), st.sampled_from(["direct", "enumerate"]))
-def test_random_parameters_are_refused_or_make_a_working_agent(overrides, selection):
-    try:
-        agent = TDFalcon(13, n_actions=5, selection=selection, seed=0, **overrides)
-    except ParameterError:
-        return
-    state = np.full(13, 0.5)
-    action = agent.act(state)
-    assert 0.0 <= agent.learn(state, action, 1.0, state, True) <= 1.0
-
-
-@pytest.mark.slow
-@FUZZ
-@given(
-    st.sampled_from(["da", "ae", "continuous", "bp"]),
-    st.lists(st.tuples(st.sampled_from(["act", "learn", "q_value"]), st.lists(VECTORS, min_size=6, max_size=6))),
-)
-def test_random_calls_of_act_learn_and_q_value_are_refused_or_work(kind, calls):
-    if kind == "bp":
-        agent = BPQLearner(13, 5, seed=0)
-    else:
-        agent = TDFalcon(13, seed=0, selection="enumerate" if kind == "ae" else "direct", **SIZES[kind])
-    for verb, (state, mask, reward, next_state, terminated, truncated) in calls:
-        try:
-            if verb == "act":
-                agent.act(state, mask)
-            elif verb == "learn":
-                action = agent.act(np.full(13, 0.5))
-                q = agent.learn(state, action, reward, next_state, terminated, mask, truncated=truncated)
-                assert 0.0 <= q <= 1.0 or kind == "bp"
-            else:
-                agent.q_value(state, mask)
-        except ParameterError:
-            continue
-
-
-SIZES = {"da": {"n_actions": 5}, "ae": {"n_actions": 5}, "continuous": {"action_dim": 2}}
+    path = rewrite(tmp_path / "agent.npz", tmp_path / "integers.npz", arrays=as_integers)
+    words = f"'{weights[0]}' holds int64 values, expected floating-point ones"
+    with pytest.raises(AgentFileError, match=words) as error:
+        load_agent(path)
+    assert str(path) in str(error.value) and "\n" not in str(error.value)
 
 
 @pytest.fixture(scope="module")
