@@ -40,7 +40,7 @@ exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "**/.ipynb_checkpoints"]
 templates_path: list[str] = []
 smartquotes = False  # an option's "--config" stays two hyphens, not an en dash
 
-# MyST: the pages are GitHub Markdown with $...$ maths in method.md, headings linked as anchors
+# MyST: the pages are GitHub Markdown with $...$ maths in explanation/method.md, headings linked as anchors
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 

@@ -1,5 +1,6 @@
-"""The documentation: the site builds with warnings as errors, every public name has a docstring, and every
-relative link of the README and the docs' pages points at a file that exists.
+"""The documentation: the site builds with warnings as errors, every public name has a docstring, every
+relative link of the README and the docs' pages points at a file that exists, and every results page and note
+says in its first paragraph whether its figures are of today's default.
 
 The site's build needs the ``docs`` extra (``pip install -e ".[docs]"``); without it that test is skipped,
 unless ``FALCON_REQUIRE_DOCS=1`` (as CI sets it), where it fails.
@@ -119,6 +120,23 @@ def test_every_relative_link_points_at_a_file(page):
         if path and not (page.parent / path).exists():
             missing.append(target)
     assert not missing, f"{page.relative_to(ROOT)} links to files that do not exist: {missing}"
+
+
+#: the pages of measured results: each says in its first paragraph which agent its figures are of
+RESULT_PAGES = sorted([*(DOCS / "results").glob("*.md"), *(DOCS / "notes").glob("*.md")])
+
+
+@pytest.mark.parametrize("page", RESULT_PAGES, ids=lambda page: str(page.relative_to(ROOT)))
+def test_a_results_page_names_today_s_default_in_its_first_paragraph(page):
+    # no page's results describe an agent other than today's default without saying so first
+    body = page.read_text().split("\n\n")
+    assert body[0].startswith("# ") and len(body) > 1, f"{page.name}: a title, then a first paragraph"
+    first = " ".join(body[1].split())
+    assert re.search(r"today's defaults?\b", first, re.I), f"{page.name} does not say whose results it gives: {first!r}"
+
+
+def test_the_results_pages_are_found():
+    assert len(RESULT_PAGES) >= 15
 
 
 def test_the_link_checker_sees_links():

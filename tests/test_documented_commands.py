@@ -4,10 +4,9 @@ code blocks of the README and the tutorial pages run.
 Where the commands come from:
 
 - README.md and every page under ``docs/`` (``*.md``), except ``docs/_build/`` (the built site, copies of the
-  pages) and ``docs/reference/api/`` (generated from docstrings: no commands). ``docs/notes/`` holds only the
-  index of the experiments' records (a toctree, no commands of its own), so nothing is skipped there; the
-  records it lists (``docs/reproduction.md``, ``docs/ablation.md``, ``docs/rules_example.md``) are read like
-  any page.
+  pages) and ``docs/reference/api/`` (generated from docstrings: no commands). The results pages
+  (``docs/results/``) and the experiments' records (``docs/notes/``, with ``docs/rules_example.md``) are read
+  like any page: a record's commands that are current must parse, and its historic ones (HISTORIC) must not.
 - the module docstrings of ``examples/**/*.py``: lines like ``Run it in the lab:  minefield train ...``, with
   backslash continuations joined.
 
@@ -25,8 +24,8 @@ TINY are appended (the last of a repeated option wins in argparse), ``--workers 
 (with a copy of ``examples/``), so a later command finds the files an earlier one wrote; a command whose input
 no earlier command of its page writes, that needs a Dask scheduler or Stable-Baselines3, or whose shape (see
 ``_shape``) already ran is parsed only, and its test id says
-why. The results pages (``docs/results.md``, ``docs/method.md`` and the notes), whose commands are 3000-trial
-studies of many runs, are parsed only.
+why. The results pages, the explanation's method and the notes, whose commands are 3000-trial studies of many
+runs, are parsed only.
 
 The Python blocks of README.md, ``docs/getting-started.md`` and ``docs/tutorials/*.md`` run each in a fresh
 namespace in a fresh folder; the only change made to them is SHORTEN: ``range(1500)`` (the README's training
@@ -87,8 +86,8 @@ _LETTER_VALUE = re.compile(r"=([A-Z])$")
 #: commands of the results pages that name a parameter since removed, as the page says: they must keep failing
 #: (so that a parameter of that name coming back is noticed), (page, text in the command): why
 HISTORIC = {
-    ("docs/results.md", "loop_learn"): "loop_learn was tried 'in a patched copy, now removed' (the page says so)",
-    ("docs/results.md", "blend_margin"): "blend_margin was tried in 0.3 and removed, 'superseded by the lattice'",
+    ("docs/notes/clean-grid.md", "loop_learn"): "loop_learn was tried 'in a patched copy, now removed' (as noted)",
+    ("docs/notes/continuous.md", "blend_margin"): "blend_margin was tried in 0.3, removed: 'superseded by the lattice'",
 }
 #: the literal numbers of the Python blocks that set their length, and what they become here
 SHORTEN = {"range(1500)": "range(20)", "total_timesteps=2000": "total_timesteps=200"}
@@ -279,6 +278,13 @@ def parses(words: list[str]) -> str | None:
 def test_the_pages_show_commands():
     assert len(PARSE_CASES) > 50 and len(RUN_CASES) > 20
     assert any(str(case.id).startswith("examples/variants/corridor.py") for case in PARSE_CASES)
+
+
+def test_every_historic_command_is_found():
+    # a historic command that moved to another page would otherwise be parsed (and fail) unmarked, or not at all
+    for (page, part), why in HISTORIC.items():
+        found = [text for _, text in page_commands(page) if part in text]
+        assert found, f"no command of {page} names {part}: {why}"
 
 
 @pytest.mark.parametrize("words", PARSE_CASES)
