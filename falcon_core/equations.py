@@ -1,7 +1,7 @@
 """The equations of fusion ART and TD-FALCON that every NumPy path shares, one function each.
 
 The numbers are the paper's (Tan, Lu and Xiao, IEEE Transactions on Neural Networks 19(2), 2008;
-docs/method.md, sections 1 and 2). The network (``falcon_core.fusion_art``), its activation cache
+docs/explanation/method.md, sections 1 and 2). The network (``falcon_core.fusion_art``), its activation cache
 and the NumPy backend (``falcon_core.reference``) compute with these; the compiled kernel
 implements the same arithmetic and is kept in lockstep with them by tests.
 """

@@ -1,4 +1,4 @@
-"""Fusion ART: a self-organizing network of nodes over several input channels (docs/method.md, section 1).
+"""Fusion ART: a self-organizing network of nodes over several input channels (docs/explanation/method.md, section 1).
 
 Every node's weights live in one contiguous array per channel, grown by doubling, so the
 choice and match functions are one vectorised pass over the nodes. Row ``n_nodes`` is the

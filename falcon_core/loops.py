@@ -1,4 +1,4 @@
-"""Loops broken at decision time: a memory of the episode's (state, action) pairs (docs/method.md, section 2).
+"""Loops broken at decision time: a memory of the episode's (state, action) pairs (docs/explanation/method.md).
 
 An agent stuck in a loop takes the same actions from the same states again and again until its
 episode times out; learning only sees the loop at the time-out. With ``loop_break=L``, the agent

@@ -81,7 +81,7 @@ class FalconParameters:
     lookup_vigilance: bool = True  # state and action vigilance in Q look-ups
     complement_state: Any = "all"  # raw state entries to complement-code: "all", "none" or indices
     verify_margin: float | None = None  # DA: reject a candidate whose proposed action's looked-up Q is below
-    #   its own Q minus this, >= 0; None: no verification (the default: it aliases, see docs/method.md)
+    #   its own Q minus this, >= 0; None: no verification (the default: it aliases, see docs/explanation/method.md)
     lookup_containment: bool = False  # Q(s, a) look-ups read only nodes whose state box holds s by ``containment``
     containment: float | None = 0.95  # DA: only nodes whose state box holds the input by this much compete,
     #   in [0, 1]; None: every node competes

@@ -1,9 +1,9 @@
-"""TD-FALCON's per-step path in NumPy: the steps of docs/method.md, section 2, one method each.
+"""TD-FALCON's per-step path in NumPy: the steps of docs/explanation/method.md, section 2, one method each.
 
 This is the readable reference and the backend where the kernel is not built; the compiled
 kernel (``falcon_core._falcon_kernel.Kernel``) makes the same decisions and is tested in lockstep
 with it. The equations it applies are ``falcon_core.equations``; the one cache it keeps is the
-network's own (``falcon_core.activation_cache``), which the NumPy backend's speed needs (docs/method.md).
+network's own (``falcon_core.activation_cache``), which the NumPy backend's speed needs (docs/explanation/method.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""TD-FALCON: a fusion ART network that learns Q values by temporal differences (docs/method.md, section 2).
+"""TD-FALCON: a fusion ART network that learns Q values by temporal differences (docs/explanation/method.md, section 2).
 
 Actions are chosen by direct code access (DA: one search over the nodes whatever the number
 of actions, the paper's method) or by action enumeration (AE: one look-up per action, in
@@ -131,7 +131,7 @@ class TDFalcon(DiscreteAgent):
         complement_state: Raw state entries to complement-code: "all", "none" or indices. Default "all",
             or the preset's.
         verify_margin: DA: reject a candidate whose proposed action's looked-up Q is below its own Q
-            minus this, >= 0; None: no verification (the default: it aliases, see docs/method.md).
+            minus this, >= 0; None: no verification (the default: it aliases, see docs/explanation/method.md).
             Default None, or the preset's.
         lookup_containment: Q(s, a) look-ups read only nodes whose state box holds s by ``containment``.
             Default False, or the preset's.

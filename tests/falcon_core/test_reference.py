@@ -1,4 +1,4 @@
-"""TD-FALCON's equations (docs/method.md, section 2) on a hand-built network, values computed by hand.
+"""TD-FALCON's equations (docs/explanation/method.md, section 2) on a hand-built network, values computed by hand.
 
 The same numbers must come out of both backends: the NumPy reference reads as the equations and
 the compiled kernel must agree with it (the lockstep tests check the two on long runs).

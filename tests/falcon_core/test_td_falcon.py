@@ -283,7 +283,7 @@ def test_default_presets():
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_presets_round_trip_through_save_and_load(tmp_path, preset):
-    actions = {"action_dim": 1} if preset == "steering" else {"n_actions": 5}  # a lattice explores a continuous one
+    actions = {"action_dim": 1} if preset in ("steering", "vehicle") else {"n_actions": 5}  # a lattice: continuous
     agent = TDFalcon(13, preset=preset, verify_margin=0.1, **actions)
     agent.save(tmp_path / "p.npz")
     twin = TDFalcon.load(tmp_path / "p.npz")
