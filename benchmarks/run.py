@@ -23,7 +23,8 @@ import numpy as np
 
 from falcon_core import BPQLearner, TDFalcon
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig, resolved_params
+from physics_minefield.lab.config import ExperimentConfig, resolved_params
+from physics_minefield.lab.env_config import EnvConfig
 from physics_minefield.lab.recording import VideoSettings, episode_frames, play_episode
 from physics_minefield.lab.stats import summarize
 from physics_minefield.lab.storage import atomic_write_json, versions

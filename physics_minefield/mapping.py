@@ -37,7 +37,7 @@ except ImportError:  # built without a compiler: the NumPy update serves alone (
 
 #: a ray reports the nearest distance within which its posterior puts the first obstacle with at least this
 #: probability: a quantile that errs toward danger (chosen on seed group 0 against the most probable distance
-#: and the quantiles 0.1-0.35; docs/method.md)
+#: and the quantiles 0.1-0.35; docs/explanation/method.md)
 DANGER_QUANTILE = 0.25
 ONE_MOVE = 1.0 + 1e-9  # moves: a first obstacle this near is adjacent (the grid's reading of 1)
 _FREE_REACH = 0.5  # cells: a cell centre this close to the vehicle's centre cannot hold a mine (no contact)

@@ -1,9 +1,11 @@
-"""The agent the lab runs for an environment, for a loop written by hand: ``agent_for(env)``.
+"""The lab's agents: the one a configuration describes (``make_agent``), the one for an environment object in
+a loop written by hand (``agent_for``), and the minefield's words for their inputs and outputs, so that
+learned rules read in the task's terms (``feature_names``, ``action_names``).
 
-It reads the environment (through its wrappers) as the lab describes a world, resolves the
+``agent_for`` reads the environment (through its wrappers) as the lab describes a world, resolves the
 configuration the lab measured best there (the noisy preset under sonar noise on the grid, the
 continuous world's values, the knowledge preset's held rules when rules are given) and builds
-the agent through the lab's own factory, so a hand loop and the lab make the same decisions.
+the agent through ``make_agent``, so a hand loop and the lab make the same decisions.
 The agent it returns takes and gives the environment's own actions, and also offers
 Stable-Baselines3's ``predict`` and ``learn(total_timesteps)``.
 """
@@ -17,14 +19,167 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from falcon_core import ParameterError, TDFalcon
+from falcon_core import BPQLearner, ParameterError, TDFalcon
 from physics_minefield.continuous import MinefieldContinuousEnv
 from physics_minefield.env import MinefieldEnv
-from physics_minefield.lab.config import ONLY, EnvConfig, ExperimentConfig, load_rules_tables
+from physics_minefield.lab.config import ExperimentConfig, load_rules_tables
+from physics_minefield.lab.env_config import ONLY, EnvConfig
 from physics_minefield.lab.environments import class_path, for_agents, observation_scaler
-from physics_minefield.lab.factories import make_agent, to_agent_action, to_env_action
-from physics_minefield.lab.rollout import CUT, play
+from physics_minefield.lab.rollout import CUT, play, to_agent_action, to_env_action
 from physics_minefield.lab.world_errors import reset
+
+SONAR = ("left", "ahead-left", "ahead", "ahead-right", "right")  # the five rays, -90 to +90 degrees
+BEARINGS = ("ahead", "ahead-right", "right", "behind-right", "behind", "behind-left", "left", "ahead-left")
+MOVES = ("left90", "left45", "forward", "right45", "right90")  # the five moves, as Move 0..4
+#: the continuous actions of each vehicle of the continuous world
+VEHICLE_ACTIONS = {"differential": ("left wheel", "right wheel"), "bicycle": ("steering", "throttle")}
+
+
+def minefield(env: gym.Env) -> bool:
+    """Whether ``env`` is a minefield world (a stock one or a variant built on one): its values have these names."""
+    from physics_minefield.base import MinefieldBase
+
+    return isinstance(env.unwrapped, MinefieldBase)
+
+
+def rays(env: gym.Env) -> int:
+    """How many sonar rays a minefield world has (five in the grid world and by default)."""
+    return int(getattr(env.unwrapped, "sonar_rays", len(SONAR)))
+
+
+def sonar_names(env: gym.Env) -> tuple[str, ...]:
+    """The rays' names: the five by their words, more by their angles (``sonar[-67.5]``)."""
+    count = rays(env)
+    if count == len(SONAR):
+        return tuple(f"sonar[{ray}]" for ray in SONAR)
+    return tuple(f"sonar[{-90.0 + 180.0 * i / (count - 1):+g}]" for i in range(count))
+
+
+def own_names(env: gym.Env, attribute: str, count: int) -> tuple[str, ...] | None:
+    """The names a world gives its values itself: its ``feature_names`` or ``action_names`` (a sequence of
+    strings, or a method returning one), when it has as many as ``count``; None when it gives none."""
+    given = getattr(env.unwrapped, attribute, None)
+    if callable(given):
+        given = given()
+    if given is None or isinstance(given, (str, bytes)):
+        return None
+    names = tuple(str(name) for name in given)
+    if len(names) != count:
+        raise ParameterError(
+            f"{attribute} of env {type(env.unwrapped).__name__} has {len(names)} names: expected {count}, one a "
+            f"{'observation entry' if attribute == 'feature_names' else 'action'}"
+        )
+    return names
+
+
+def feature_names(env: gym.Env) -> tuple[str, ...]:
+    """A name per observation value: the world's own ``feature_names`` where it gives them; else ``sonar[ray]``,
+    then the bearing (``bearing=octant`` for one-hot ones) in a minefield world, ``x[i]`` in another."""
+    width = gym.spaces.flatdim(env.observation_space)
+    own = own_names(env, "feature_names", width)
+    if own is not None:
+        return own
+    if not minefield(env):
+        return tuple(f"x[{i}]" for i in range(width))
+    sonar = sonar_names(env)
+    distance = ("target distance",) if getattr(env.unwrapped, "target_distance", False) else ()
+    width = int(env.observation_space.shape[0]) - len(sonar) - len(distance)
+    if width == len(BEARINGS):
+        return sonar + tuple(f"bearing={b}" for b in BEARINGS) + distance
+    if width == 2:
+        return sonar + ("bearing sin", "bearing cos") + distance
+    return sonar + tuple(f"bearing=sector{i}" for i in range(width)) + distance
+
+
+def action_names(env: gym.Env) -> tuple[str, ...]:
+    """A name per discrete move, or per dimension of the continuous action: the world's own ``action_names``
+    where it gives them, else the minefield's words (``action{i}``, ``a[i]`` elsewhere)."""
+    count = int(env.action_space.n) if isinstance(env.action_space, gym.spaces.Discrete) else env.action_space.shape[0]
+    own = own_names(env, "action_names", int(count))
+    if own is not None:
+        return own
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        return (
+            MOVES
+            if minefield(env) and env.action_space.n == len(MOVES)
+            else tuple(f"action{i}" for i in range(int(env.action_space.n)))
+        )
+    width = int(env.action_space.shape[0])
+    if not minefield(env):
+        return tuple(f"a[{i}]" for i in range(width))
+    return VEHICLE_ACTIONS.get(getattr(env.unwrapped, "controller", "steering"), ("steering", "speed"))[:width]
+
+
+def feature_ranges(env: gym.Env) -> tuple[tuple[float, float], ...]:
+    """The values each observation can take: a sonar reads at least 1/(longest distance), bearings span [0, 1]."""
+    if not minefield(env):
+        return ((0.0, 1.0),) * gym.spaces.flatdim(env.observation_space)
+    world = env.unwrapped
+    longest = getattr(world, "sonar_range", None) or world.size  # continuous sonar range, or the grid's side
+    width = int(env.observation_space.shape[0]) - rays(env)
+    return ((1.0 / longest, 1.0),) * rays(env) + ((0.0, 1.0),) * width
+
+
+def make_env(config: ExperimentConfig) -> gym.Env:
+    """The environment a configuration describes, as the agents read it."""
+    return config.env.environment()
+
+
+def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | BPQLearner:
+    """The agent a configuration describes, sized for ``env`` (starting from its rules, when it has some)."""
+    state_dim = gym.spaces.flatdim(env.observation_space)  # flattened, as the agents read it
+    params = dict(config.resolved)
+    if config.agent == "bp":
+        return BPQLearner(state_dim, int(env.action_space.n), seed=seed, **params)
+    selection = "direct" if config.agent == "da" else "enumerate"
+    preset = params.pop("preset")
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        actions = {"n_actions": int(env.action_space.n)}
+    else:
+        actions = {"action_dim": int(env.action_space.shape[0])}
+    agent = TDFalcon(state_dim, selection=selection, seed=seed, preset=preset, **actions, **params)
+    if config.rules:
+        agent.insert_rules(config.parsed_rules())
+    return agent
+
+
+def check_agent_fits(agent: object, env: gym.Env, name: str) -> None:
+    """Refuse a saved agent that cannot act in ``env``: another state width or another kind of action."""
+    width = int(env.observation_space.shape[0])
+    world = _world_of(getattr(agent, "context", {}))
+    hint = f" (it was trained in {world})" if world else ""
+    if getattr(agent, "state_dim", width) != width:
+        raise ParameterError(
+            f"agent={name!r} reads {agent.state_dim} state values, but this environment gives {width}{hint}: "
+            "name the environment it was trained in"
+        )
+    steering = getattr(agent, "continuous", False)
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        if steering:
+            raise ParameterError(
+                f"agent={name!r} steers with a continuous action{hint}, but this environment takes "
+                f"{env.action_space.n} discrete moves: use --env continuous (its default controller steers)"
+            )
+        if getattr(agent, "n_actions", env.action_space.n) != env.action_space.n:
+            raise ParameterError(
+                f"agent={name!r} chooses among {agent.n_actions} actions{hint}, but this environment offers "
+                f"{env.action_space.n}"
+            )
+    elif not steering:
+        raise ParameterError(
+            f"agent={name!r} chooses among discrete moves{hint}, but this environment steers continuously: "
+            "use --env discrete, or --controller moves in the continuous world"
+        )
+
+
+def _world_of(context: dict) -> str:
+    env = context.get("env") if isinstance(context, dict) else None
+    if not isinstance(env, dict):
+        return ""
+    kind = env.get("kind", "discrete")
+    controller = env.get("controller") or ("steering" if kind == "continuous" else None)
+    return f"the {kind} world" + (f" with {controller}" if controller else "") + f", {env.get('size')} cells a side"
+
 
 #: what ``learn`` takes as Stable-Baselines3 calls it (a training budget), against a transition
 _TRAINING = {"total_timesteps", "callback", "progress_bar", "log_interval", "reset_num_timesteps", "tb_log_name"}

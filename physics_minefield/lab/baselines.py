@@ -20,10 +20,9 @@ import numpy as np
 
 from falcon_core import Decision, EpsilonSchedule, ParameterError
 from physics_minefield.continuous import BEARINGS
+from physics_minefield.lab.agents import make_env, rays
 from physics_minefield.lab.config import DEEP_BASELINES, ExperimentConfig
 from physics_minefield.lab.environments import horizon, outcome
-from physics_minefield.lab.factories import make_env
-from physics_minefield.lab.names import rays
 from physics_minefield.lab.rollout import Episode
 from physics_minefield.lab.trials import play_stage, trial_record
 

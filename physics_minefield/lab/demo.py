@@ -10,7 +10,7 @@ from tqdm import tqdm
 from falcon_core import ParameterError
 from physics_minefield.lab.config import ExperimentConfig
 from physics_minefield.lab.recording import VideoSettings, record_video, video_env
-from physics_minefield.lab.run_report import files_and_next_steps, settings
+from physics_minefield.lab.report import files_and_next_steps, settings, write_index
 from physics_minefield.lab.stats import across_runs, blocks
 from physics_minefield.lab.storage import (
     atomic_write_csv,
@@ -21,7 +21,6 @@ from physics_minefield.lab.storage import (
     versions,
 )
 from physics_minefield.lab.trials import TRIAL_COLUMNS, run_trials
-from physics_minefield.lab.webpage import write_index
 from render.plots import plot_curves
 
 COLUMNS_LEGEND = (

@@ -27,9 +27,10 @@ from falcon_core import Decision, ParameterError, load_agent
 from falcon_core.agent import Agent
 from physics_minefield.base import MinefieldBase
 from physics_minefield.lab import environments, world_errors
-from physics_minefield.lab.config import AGENTS, EnvConfig, ExperimentConfig
-from physics_minefield.lab.factories import check_agent_fits, make_env, to_agent_action, to_env_action
-from physics_minefield.lab.rollout import Episode, play
+from physics_minefield.lab.agents import check_agent_fits, make_env
+from physics_minefield.lab.config import AGENTS, ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.rollout import Episode, play, to_agent_action, to_env_action
 from physics_minefield.lab.trials import run_trials
 from render.draw import HUD_BACKGROUND, HUD_TEXT, OUTCOME_COLOURS, Geometry, _banner, _text, draw_scene, end_card
 from render.scene import Scene, frame_size_problem, interpolate

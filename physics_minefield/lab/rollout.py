@@ -12,11 +12,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
+import numpy as np
 
 from falcon_core import Decision
 from falcon_core.agent import Agent
 from physics_minefield.lab.environments import outcome
-from physics_minefield.lab.factories import to_env_action
 from physics_minefield.lab.world_errors import step_error
 
 
@@ -95,3 +95,19 @@ def play(
         decision = agent.last_decision
         explored += int(decision.explored)
         obs, action = next_obs, next_action
+
+
+def to_env_action(env: gym.Env, action: object) -> object:
+    """Map an agent's action to the environment's: continuous [0, 1] vectors onto the Box bounds."""
+    if hasattr(env.action_space, "n"):
+        return action
+    low, high = env.action_space.low, env.action_space.high
+    return (low + (high - low) * np.asarray(action)).astype(np.float32)
+
+
+def to_agent_action(env: gym.Env, action: object) -> object:
+    """The inverse of ``to_env_action``."""
+    if hasattr(env.action_space, "n"):
+        return action
+    low, high = env.action_space.low, env.action_space.high
+    return np.clip((np.asarray(action, dtype=np.float64) - low) / (high - low), 0.0, 1.0)

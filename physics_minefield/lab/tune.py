@@ -25,16 +25,14 @@ from pathlib import Path
 from typing import Any
 
 from falcon_core import ParameterError
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig, load_toml, option
-from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.executors import Execution, Executor
-from physics_minefield.lab.experiments import run_many
-from physics_minefield.lab.report import comparison, grouped, table
+from physics_minefield.lab.config import ExperimentConfig, load_toml
+from physics_minefield.lab.env_config import EnvConfig, option
+from physics_minefield.lab.experiments import Execution, Executor, run_many
+from physics_minefield.lab.report import comparison, grouped, table, write_index
 from physics_minefield.lab.results import FolderLock
 from physics_minefield.lab.stats import LATE_TRIALS, summarize
 from physics_minefield.lab.storage import atomic_write_text, check_writable, source
-from physics_minefield.lab.trials import RunCheckpoint, play_stage
-from physics_minefield.lab.webpage import write_index
+from physics_minefield.lab.trials import RunCheckpoint, evaluation_seed, greedy_evaluation, play_stage
 
 METRICS = ("late", "early", "greedy", "nodes", "us_agent")  # what an objective may weigh
 EARLY_TRIALS = 200  # the first trials of a run that "early" summarizes

@@ -1,4 +1,4 @@
-"""The benchmark script's smoke mode (its quick mode on the smallest samples) runs to the end through the package's own interface.
+"""The benchmark script's smoke mode (its quick mode on the smallest samples) runs to the end through the package.
 
 Before the fix it drove the kernel directly past 256 nodes over stale arrays and crashed with a
 segmentation fault (or glibc's heap-corruption abort) in 4 of 4 runs. Nothing here asserts a

@@ -79,7 +79,7 @@ def test_both_backends_hold_and_release_the_shipped_rules_in_lockstep():
 
     from falcon_core import load_rules
     from physics_minefield import MinefieldEnv
-    from physics_minefield.lab.names import action_names, feature_names
+    from physics_minefield.lab.agents import action_names, feature_names
 
     env = MinefieldEnv()
     path = Path(__file__).resolve().parents[2] / "examples" / "minefield_rules.toml"

@@ -12,8 +12,9 @@ import physics_minefield  # noqa: F401 - registers the environments
 from falcon_core import TDFalcon
 from physics_minefield import MinefieldContinuousEnv
 from physics_minefield.errors import MinefieldError
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.factories import to_env_action
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.rollout import to_env_action
 from physics_minefield.lab.stats import summarize
 from physics_minefield.lab.trials import run_trials
 
@@ -163,7 +164,7 @@ def test_trained_continuous_da_beats_random_steering():
 def test_the_continuous_study_runs_every_arm_in_the_continuous_world_with_its_controller(tmp_path):
     import json
 
-    from physics_minefield.lab.executors import Execution
+    from physics_minefield.lab.experiments import Execution
     from physics_minefield.lab.studies.continuous import ARMS, continuous_study
     from physics_minefield.lab.studies.reproduce import folder_name
 
@@ -193,9 +194,10 @@ def test_target_distance_adds_one_reading_that_grows_as_the_target_nears():
 
 def test_more_sonar_rays_are_named_by_angle_and_read_by_the_rule_and_the_lattice():
     from physics_minefield.continuous import MinefieldContinuousEnv
+    from physics_minefield.lab.agents import feature_names
     from physics_minefield.lab.baselines import ScriptedAgent
-    from physics_minefield.lab.config import EnvConfig, resolved_params
-    from physics_minefield.lab.names import feature_names
+    from physics_minefield.lab.config import resolved_params
+    from physics_minefield.lab.env_config import EnvConfig
 
     env = MinefieldContinuousEnv(sonar_rays=9, sonar_range=24.0)
     obs, _ = env.reset(seed=0)

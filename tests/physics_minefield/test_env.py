@@ -8,19 +8,68 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.wrappers import TimeAwareObservation
+from helpers.record_trajectory import PATH, STEPS, replay
 
-import physics_minefield  # noqa: F401 - registers Minefield-v0
-from physics_minefield import MinefieldEnv, Move
+import physics_minefield  # noqa: F401  (registers the ids)  # noqa: F401 - registers Minefield-v0
+from physics_minefield import MinefieldContinuousEnv, MinefieldEnv, Move
 from physics_minefield.errors import MinefieldError
 from physics_minefield.layout import HEADING_STEPS, chebyshev
 from physics_minefield.motion import destination, valid_moves
 
 
-def layout(vehicle, target, mines=(), heading=None):
-    spec = {"vehicle": vehicle, "target": target, "mines": list(mines)}
-    if heading is not None:
-        spec["heading"] = heading
-    return {"layout": spec}
+@pytest.mark.parametrize(
+    "env_id, kwargs, name",
+    [
+        ("Minefield-v0", {"noise": 5}, "noise=5"),
+        ("MinefieldContinuous-v0", {"speed_control": "no"}, "speed_control='no'"),
+        ("MinefieldContinuous-v0", {"speed_control": 1}, "speed_control=1"),
+        ("MinefieldContinuous-v0", {"controller": "moves", "speed_control": True}, "speed_control=True"),
+    ],
+    ids=["noise-int", "speed_control-str", "speed_control-int", "moves-with-speed"],
+)
+def test_a_wrong_environment_argument_is_refused(env_id, kwargs, name):
+    with pytest.raises(MinefieldError, match=f"{name} is not allowed"):
+        gym.make(env_id, **kwargs)
+
+
+def test_a_string_is_no_steering_action():
+    env = MinefieldContinuousEnv()
+    env.reset(seed=0)
+    with pytest.raises(MinefieldError, match="action='0.5' is not allowed"):
+        env.step("0.5")
+
+
+@pytest.mark.parametrize("options, words", [({"layot": {}}, "unknown key 'layot'"), ("x", "options='x'")])
+def test_reset_refuses_options_it_would_ignore(options, words):
+    env = gym.make("Minefield-v0")
+    with pytest.raises(MinefieldError, match=words):
+        env.reset(seed=0, options=options)
+    env.reset(seed=0, options={})  # an empty dict, as vector environments pass it, is no option
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs, horizon",
+    [("Minefield-v0", {}, 30), ("Minefield-v0", {"max_steps": 12}, 12), ("MinefieldContinuous-v0", {}, 30)],
+)
+def test_wrappers_that_read_the_horizon_from_the_spec_work(env_id, kwargs, horizon):
+    env = TimeAwareObservation(gym.make(env_id, **kwargs))
+    assert env.max_timesteps == horizon == env.unwrapped.max_steps
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (env.unwrapped.observation_space.shape[0] + 1,)
+    assert gym.make(env.spec).unwrapped.max_steps == horizon  # the spec makes the same environment again
+
+
+@pytest.mark.slow
+def test_20000_steps_replay_the_recorded_observations_rewards_masks_and_outcomes():
+    """Observations, rewards, masks and episode ends equal the recording over 20,000 steps."""
+    recorded = np.load(PATH)
+    replayed = replay(recorded["actions"])
+    assert recorded["actions"].size == STEPS
+    for name in ("obs", "rewards", "masks", "ends"):
+        np.testing.assert_array_equal(replayed[name], recorded[name], err_msg=name)
+    outcomes = recorded["ends"] // 4
+    assert set(np.unique(outcomes)) >= {0, 1, 2, 3}  # the recording covers success, mine and time-out
 
 
 def test_check_env_passes_without_warnings():
@@ -84,6 +133,13 @@ def test_pickle_round_trip_mid_episode_continues_identically():
         if out_a[2] or out_a[3]:
             np.testing.assert_array_equal(env.reset()[0], twin.reset()[0])
             info = env._info()
+
+
+def layout(vehicle, target, mines=(), heading=None):
+    spec = {"vehicle": vehicle, "target": target, "mines": list(mines)}
+    if heading is not None:
+        spec["heading"] = heading
+    return {"layout": spec}
 
 
 def test_spec_sonar_checks_exactly():

@@ -8,7 +8,7 @@ import pytest
 from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
 from physics_minefield.errors import MinefieldError
 from physics_minefield.filtering import RayFilter
-from physics_minefield.lab.config import EnvConfig
+from physics_minefield.lab.env_config import EnvConfig
 
 EAST, DIAGONAL, NORTH = (1, 0), (1, 1), (0, -1)
 

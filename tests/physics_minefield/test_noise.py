@@ -1,12 +1,14 @@
 """Sensor noise: level 0 is the clean sensor, each model has the configured statistics, draws are seeded."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from physics_minefield import MinefieldEnv
+import physics_minefield  # noqa: F401 - registers the environments
+from physics_minefield import MinefieldContinuousEnv, MinefieldEnv
 from physics_minefield.errors import MinefieldError
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.experiments import Execution
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.studies.noise_sweep import SWEEP_COLUMNS, noise_sweep
 from physics_minefield.noise import bearing_shift, noisy_distances, parse_noise
@@ -147,3 +149,61 @@ def test_the_scripted_rule_runs_in_the_sweep_and_loses_success_to_noise(tmp_path
     rows = noise_sweep(tmp_path, base, agents=("scripted",), levels=(0.0, 2.0), execution=Execution(progress=False))
     success = {float(r["level"]): float(r["success"]) for r in rows}
     assert success[0.0] > 0.95 and success[2.0] < success[0.0] - 0.1
+
+
+def fields(env, seed: int, episodes: int = 20) -> list:
+    """The layouts of consecutive episodes after reset(seed=seed), played with random valid moves."""
+    rng = np.random.default_rng(0)
+    out = []
+    _, info = env.reset(seed=seed)
+    for _ in range(episodes):
+        out.append(env.layout)
+        while True:
+            mask = info.get("action_mask")
+            if isinstance(env.action_space, gym.spaces.Discrete):
+                action = int(rng.choice(np.flatnonzero(mask)))
+            else:
+                action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+            _, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        _, info = env.reset()
+    return out
+
+
+@pytest.mark.parametrize("noise", ["sonar_gauss=0.5", "sonar_dropout=0.3,bearing_flip=0.2", "sonar_echo=0.5"])
+@pytest.mark.parametrize("kind", [MinefieldEnv, MinefieldContinuousEnv], ids=["discrete", "continuous"])
+def test_noise_levels_see_the_same_fields_as_the_clean_run(kind, noise):
+    """Noise draws from a generator of its own, so comparisons across levels are paired."""
+    assert fields(kind(noise=noise), seed=7) == fields(kind(), seed=7)
+
+
+def test_continuous_dropout_reads_zero():
+    env = MinefieldContinuousEnv(noise="sonar_dropout=1")
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs[:5], 0.0)
+
+
+@pytest.mark.parametrize("bearing", ["fine", "continuous"])
+def test_bearing_flip_acts_on_the_fine_and_continuous_bearings(bearing):
+    clean, noisy = (
+        MinefieldContinuousEnv(bearing=bearing),
+        MinefieldContinuousEnv(bearing=bearing, noise="bearing_flip=1"),
+    )
+    changed = 0
+    for seed in range(20):
+        changed += not np.array_equal(clean.reset(seed=seed)[0][5:], noisy.reset(seed=seed)[0][5:])
+    assert changed >= 18  # a flip always moves the reading (a few may land back on an equal encoding)
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("sonar_gauss=0.5,sonar_gauss=1", "given twice"),
+        ("sonar_gauss=inf", "expected a finite level >= 0.0"),
+        ("sonar_dropout=2", r"expected a level in \[0.0, 1.0\]"),
+    ],
+)
+def test_noise_specs_that_cannot_mean_one_thing_are_refused(spec, message):
+    with pytest.raises(MinefieldError, match=message):
+        parse_noise(spec)

@@ -5,11 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_many
-from physics_minefield.lab.report import comparison, grouped, label_of, table
+from physics_minefield.lab.experiments import Execution, run_many
+from physics_minefield.lab.report import comparison, grouped, label_of, publish, table
 from physics_minefield.lab.studies.reproduce import folder_name
-from physics_minefield.lab.webpage import publish
 from render.plots import plot_curves
 
 #: label -> DA parameters: from the paper's method, one switch at a time, to the default and around it

@@ -11,11 +11,9 @@ from pathlib import Path
 
 from physics_minefield.lab.baselines import require_baselines
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_many
-from physics_minefield.lab.report import comparison, grouped, table
+from physics_minefield.lab.experiments import Execution, run_many
+from physics_minefield.lab.report import comparison, grouped, publish, table
 from physics_minefield.lab.studies.reproduce import folder_name
-from physics_minefield.lab.webpage import publish
 
 #: label -> (agent, controller, agent parameters)
 ARMS = {

@@ -18,12 +18,11 @@ from falcon_core import ParameterError, load_agent
 from falcon_core.presets import preset_values
 from physics_minefield.lab.baselines import DEEP, require_baselines
 from physics_minefield.lab.config import AGENTS, BASELINES, ExperimentConfig, size_unit
-from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_many
+from physics_minefield.lab.experiments import Execution, run_many
+from physics_minefield.lab.report import write_index
 from physics_minefield.lab.stats import LATE_TRIALS, interval
 from physics_minefield.lab.storage import atomic_write_csv, read_csv
-from physics_minefield.lab.webpage import write_index
+from physics_minefield.lab.trials import evaluation_seed, greedy_evaluation
 from physics_minefield.noise import MODELS
 from render.plots import plot_bands
 

@@ -9,10 +9,8 @@ from pathlib import Path
 from falcon_core import ParameterError
 from physics_minefield.lab.baselines import DEEP, require_baselines
 from physics_minefield.lab.config import ExperimentConfig
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_many
-from physics_minefield.lab.report import comparison, grouped, label_of, table
-from physics_minefield.lab.webpage import publish
+from physics_minefield.lab.experiments import Execution, run_many
+from physics_minefield.lab.report import comparison, grouped, label_of, publish, table
 from render.plots import plot_curves
 
 #: label -> (agent, agent parameters) of the paper comparison

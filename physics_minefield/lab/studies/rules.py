@@ -16,15 +16,14 @@ from pathlib import Path
 
 from falcon_core import TDFalcon, load_agent
 from falcon_core.presets import PRESETS
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_many
-from physics_minefield.lab.report import grouped, label_of, table
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.experiments import Execution, run_many
+from physics_minefield.lab.report import grouped, label_of, publish, table
 from physics_minefield.lab.stats import summarize, trials_to
 from physics_minefield.lab.storage import read_csv
 from physics_minefield.lab.studies.reproduce import folder_name
-from physics_minefield.lab.webpage import publish
+from physics_minefield.lab.trials import evaluation_seed, greedy_evaluation
 
 EARLY = 200  # trials whose success shows what the agent knew from the start
 #: the tasks the DA agents' rules are carried to (``transfer``): a bigger, denser field, and the continuous world

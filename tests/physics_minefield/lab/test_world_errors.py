@@ -1,8 +1,7 @@
-"""A user's broken world gets one line, not a traceback: a world that raises at import, in its constructor, in
-``reset`` or in ``step``, or that breaks Gymnasium's API, is told by what it raised and where in the user's file
-(exit code 2), and ``--traceback`` prints the whole traceback instead; a SIGTERM is one line wherever it lands; and
-the command line refuses, in one line, the inputs it used to misread."""
+"""Tests of physics_minefield.lab.world_errors: a broken user world refused in one line."""
 
+import contextlib
+import io
 import pickle
 import signal
 import subprocess
@@ -11,14 +10,17 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers.commands import run_main
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from physics_minefield.lab.cli import main
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.options import env_arg
+import physics_minefield  # noqa: F401  (registers the ids)
+from physics_minefield.lab.cli import env_arg, main
+from physics_minefield.lab.experiments import Execution
 from physics_minefield.lab.world_errors import WorldError, user_code
 
-ROOT = Path(__file__).resolve().parents[2]
 FAST = ["--trials", "5", "--evaluation-episodes", "0", "--quiet"]
+
 
 HEAD = """import gymnasium as gym
 import numpy as np
@@ -42,6 +44,7 @@ class World(gym.Env):
         done = self.t >= 10
         return np.zeros(2, np.float32), 0.0, done, False, {"is_success": done}
 """
+
 
 #: name -> (the world's code after HEAD, its class, --env-arg, the words of the line, the line the error is told at)
 BROKEN = {
@@ -144,6 +147,9 @@ def test_a_broken_world_is_one_line_naming_what_it_raised_and_where_in_the_users
     assert ("broke Gymnasium's API" in told) == (
         name in ("step-returns-four", "reset-returns-the-observation", "step-info-not-a-dict", "no-spaces")
     )
+
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_the_packages_own_example_refusing_its_argument_is_one_line(tmp_path, capsys):
@@ -307,3 +313,95 @@ def test_nan_and_infinity_are_read_as_numbers_and_an_empty_dask_address_is_refus
     assert env_arg("x=nano") == ("x", "nano")
     with pytest.raises(ValueError, match="dask=' ' is not allowed"):
         Execution(dask=" ")
+
+
+def fuzz(examples: int) -> settings:
+    return settings(
+        derandomize=True,
+        deadline=None,
+        max_examples=examples,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    )
+
+
+WORLD = """import gymnasium as gym
+import numpy as np
+import pytest
+
+
+class World(gym.Env):
+    observation_space = gym.spaces.Box(0.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def __init__(self):
+        {init}
+        self.calls, self.t = 0, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        obs = np.zeros(2, np.float32)
+        {reset}
+        return obs, {{}}
+
+    def step(self, action):
+        self.calls += 1
+        self.t += 1
+        obs, done = np.zeros(2, np.float32), self.t >= 10
+        {step}
+        return obs, 0.0, done, False, {{}}
+"""
+
+
+EXCEPTIONS = ["ValueError", "TypeError", "KeyError", "RuntimeError", "ZeroDivisionError", "AttributeError", "OSError"]
+
+
+#: returns that break Gymnasium's API, by the method that makes them
+BAD_RETURNS = {
+    "reset": ["return obs", "return (obs,)", "return obs, None", "return obs, {}, {}"],
+    "step": [
+        "return obs, 0.0, done, {}",
+        "return None",
+        "return obs, 0.0, done, False, []",
+        "return obs, 'x', done, False, {}",
+    ],
+}
+
+
+BREAKS = st.one_of(
+    st.tuples(
+        st.just("raise"),
+        st.sampled_from(["module", "init", "reset", "step"]),
+        st.sampled_from(EXCEPTIONS),
+        st.text(st.sampled_from("ab \n'\"{}:=\t"), max_size=12),
+        st.integers(1, 45),
+    ),
+    st.sampled_from([("return", method, text, "", 1) for method, texts in BAD_RETURNS.items() for text in texts]),
+)
+
+
+@pytest.mark.slow
+@fuzz(25)
+@given(BREAKS)
+def test_a_random_broken_world_is_refused_in_one_line_that_names_it(tmp_path_factory, broken):
+    """A world that raises a random exception with a random message (newlines too) at import, in its constructor,
+    at a random reset or step, or that returns what Gymnasium's API does not allow: exit 2 and one line, naming the
+    exception or the API and the user's file."""
+    how, method, kind, message, at = broken
+    statement = f"raise {kind}({message!r})" if how == "raise" else kind
+    if how == "raise" and method == "step":  # at a random step of the 50 the run takes
+        statement = f"if self.calls == {at}:\n            {statement}"
+    lines = {name: "pass" for name in ("init", "reset", "step")}
+    if method != "module":
+        lines[method] = statement
+    source = WORLD.format(**lines) + (f"\n{statement}\n" if method == "module" else "")
+    folder = tmp_path_factory.mktemp("world")
+    (folder / "fuzzed_world.py").write_text(source)
+    err = io.StringIO()
+    argv = ["train", "--env", f"{folder / 'fuzzed_world.py'}:World", "--trials", "5", "--evaluation-episodes", "0"]
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = run_main([*argv, "--quiet", "--out", str(folder / "out")])
+    lines = err.getvalue().strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("minefield: error: the environment"), err.getvalue()
+    assert "fuzzed_world.py, line " in lines[0], lines[0]
+    assert (kind in lines[0]) if how == "raise" else ("broke Gymnasium's API" in lines[0]), lines[0]

@@ -1,5 +1,8 @@
-"""agent_for: the agent a hand loop gets is the lab's, in every world; it takes and gives the environment's own
-actions, and Stable-Baselines3's evaluate_policy and vector environments take it as they take a PPO model."""
+"""Tests of physics_minefield.lab.agents: the agent of a configuration and agent_for, the agent of any environment."""
+
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -7,9 +10,10 @@ import pytest
 
 import physics_minefield  # noqa: F401  (registers the ids)
 from physics_minefield.lab import agent_for
-from physics_minefield.lab.agents import env_config_of
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.factories import make_agent, make_env, to_env_action
+from physics_minefield.lab.agents import env_config_of, make_agent, make_env
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.rollout import to_env_action
 
 WORLDS = {
     "grid": EnvConfig(),
@@ -119,3 +123,12 @@ def test_the_clean_grid_breaks_loops_and_predict_starts_each_episode_s_memory_af
     agent.predict(batch, deterministic=True)
     assert [agent._memories[i].held for i in (0, 1)] == [2, 2]  # one memory a row of the batch
     assert type(agent._memories[0]) is type(agent.loops)  # of the agent's own kind
+
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.slow
+def test_the_hand_loop_example_without_arguments_prints_its_usage():
+    run = subprocess.run([sys.executable, str(ROOT / "examples" / "hand_loop.py")], capture_output=True, text=True)
+    assert run.returncode == 1 and run.stderr.startswith("usage: ") and "Traceback" not in run.stderr

@@ -1,10 +1,16 @@
-"""Videos of any world: one written from scratch is recorded from its own render() frames, one with a scene() of
-its own needs no info key of the minefield's, a world with neither is refused in one line, and the video and
-demo commands refuse options that would do nothing. Each test failed before its fix."""
+"""Tests of physics_minefield.lab.recording: videos and snapshots of any world."""
 
 import importlib.util
+import os
+import shutil
+import signal
+import subprocess
+import sys
 import textwrap
+import time
+from pathlib import Path
 
+import gymnasium as gym
 import imageio_ffmpeg
 import numpy as np
 import pytest
@@ -12,8 +18,20 @@ from helpers.commands import TINY, run_main
 
 from falcon_core import ParameterError, TDFalcon
 from physics_minefield.lab import environments, recording
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.recording import VideoSettings, fit_frame, record_comparison, record_video, video_env
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.recording import (
+    VideoSettings,
+    fit_frame,
+    play_episode,
+    record_comparison,
+    record_video,
+    snapshot,
+    video_env,
+)
+from render.errors import RenderError
+from render.scene import Ray, Scene, interpolate
+from render.video import VideoWriter
 
 #: worlds a user writes from scratch: a point on a 2-D plane that takes three moves; every episode lasts STEPS
 #: decisions and ends cut by its own time limit, its info telling only is_success (and nothing before the end)
@@ -75,9 +93,14 @@ WORLDS = textwrap.dedent(
             return Scene(8, (), 0.3, (7.0, 7.0), tuple(3.5 + 3 * self.position), 0.2, 0.0)
     """
 )
+
+
 STEPS = 4
-FAST = ["--trials", "3", "--episodes", "2", "--fps", "10", "--px", "128", "--quiet"]
+
+
 SETTINGS = VideoSettings(fps=10, size=128)  # as FAST: 2 frames a decision, an end card of 8
+
+
 HELD = STEPS + 1  # render() frames of an episode: after reset and after each decision
 
 
@@ -104,16 +127,10 @@ def decode(path):
     return (width, height), [np.frombuffer(f, np.uint8).reshape(height, width, 3) for f in reader]
 
 
-def one_line_refusal(capsys, *words: str) -> None:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and all(w in err[0] for w in words), err
-
-
 def agent():
     return TDFalcon(2, n_actions=3, seed=0)
 
 
-# ------------------------------------------------------------------------------- a world's own render() frames
 @pytest.mark.parametrize("channels", [3, 4, 1], ids=["rgb", "rgba", "grey"])
 def test_a_world_without_scene_is_recorded_from_its_render_frames(tmp_path, worlds, channels):
     _, module = worlds
@@ -165,6 +182,9 @@ def test_video_env_makes_a_world_without_scene_with_render_mode(worlds):
     assert video_env(ExperimentConfig(env=EnvConfig(kind=f"{path}:Drawn"))).unwrapped.render_mode is None
 
 
+FAST = ["--trials", "3", "--episodes", "2", "--fps", "10", "--px", "128", "--quiet"]
+
+
 @pytest.mark.parametrize("suffix", [".mp4", ".webm", ".avi"])
 def test_the_video_command_records_a_world_written_from_scratch(tmp_path, worlds, suffix):
     path, _ = worlds
@@ -214,7 +234,6 @@ def test_an_interrupted_video_of_a_world_leaves_no_file(tmp_path, worlds, monkey
     assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".mp4") == []
 
 
-# ------------------------------------------------------------------------------- a world's own scene()
 @pytest.mark.parametrize("cls", ["Drawn", "DrawnNoHud"])
 def test_a_scene_world_whose_info_has_no_steps_nor_outcome_is_recorded(tmp_path, worlds, cls):
     path, module = worlds
@@ -235,7 +254,11 @@ def test_the_hud_counts_decisions_when_info_has_no_steps(worlds):
     assert scenes[0].hud == "episode 7  step 0" and "action " in scenes[1].hud
 
 
-# ------------------------------------------------------------------------------- refusals
+def one_line_refusal(capsys, *words: str) -> None:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and all(w in err[0] for w in words), err
+
+
 def test_a_world_with_neither_scene_nor_rgb_array_is_refused_in_one_line_before_training(
     tmp_path, worlds, monkeypatch, capsys
 ):
@@ -274,3 +297,120 @@ def test_demo_refuses_episodes_without_a_video(tmp_path, capsys):
     assert run_main(["demo", "--no-video", "--episodes", "9", "--trials", "3", "--quiet", "--out", str(out)]) == 2
     one_line_refusal(capsys, "--episodes 9 has no effect with --no-video")
     assert not out.exists()
+
+
+def test_a_huge_frame_is_refused_before_training(tmp_path, capsys):
+    start = time.time()
+    assert run_main(["video", "--px", "100000", "--out", str(tmp_path / "v.mp4"), *TINY]) == 2
+    assert "--px: 100000 is not allowed" in capsys.readouterr().err and time.time() - start < 5
+
+
+def test_video_names_the_choices_of_an_unknown_agent_and_never_suggests_pickle(tmp_path, capsys):
+    assert run_main(["video", "--agent", "xyz", "--trials", "5", "--out", str(tmp_path / "v.mp4"), *TINY]) == 2
+    assert "expected da, ae, bp" in capsys.readouterr().err
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not an archive")
+    assert run_main(["video", "--agent", str(junk), "--out", str(tmp_path / "v.mp4"), *TINY]) == 2
+    err = capsys.readouterr().err
+    assert "not an agent archive" in err and "pickle" not in err
+
+
+def test_snapshot_and_video_both_refuse_a_missing_folder(tmp_path, capsys):
+    assert run_main(["snapshot", "--out", str(tmp_path / "missing" / "f.png")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert run_main(["video", "--trials", "3", "--out", str(tmp_path / "missing" / "v.mp4"), *TINY]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert not (tmp_path / "missing").exists()
+
+
+def test_recording_works_with_an_environment_from_gymnasium_make(tmp_path):
+    env = gym.make("Minefield-v0")
+    agent = TDFalcon(13, n_actions=5, seed=0)
+    scenes, info = play_episode(agent, env, seed=3, trial=1)
+    assert len(scenes) == info["steps"] + 1
+    assert Path(snapshot(env, tmp_path / "f.png", seed=1, size=128)).exists()
+
+
+def test_rays_stay_attached_to_the_moving_vehicle():
+    """Between two decisions every ray starts at the vehicle; its length blends the two readings'."""
+    a = Scene(8, (), 0.35, (7.0, 7.0), (1.0, 1.0), 0.15, 0.0, rays=(Ray((1.0, 1.0), (4.0, 1.0), 1 / 3),))
+    b = Scene(8, (), 0.35, (7.0, 7.0), (2.0, 1.0), 0.15, 0.0, rays=(Ray((2.0, 1.0), (3.0, 1.0), 1.0),))
+    middle = interpolate(a, b, 0.5)
+    ray = middle.rays[0]
+    assert ray.start == middle.vehicle == (1.5, 1.0)
+    assert np.isclose(ray.end[0] - ray.start[0], 2.0) and np.isclose(ray.end[1], 1.0)
+    assert ray.reading == 1 / 3  # the colour stays the decision's reading
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A DA agent and a steering agent trained a few trials by the lab, with their recorded worlds."""
+    root = tmp_path_factory.mktemp("saved")
+    for name, world in (("grid", []), ("steer", ["--env", "continuous"])):
+        args = ["train", "--trials", "20", "--evaluation-episodes", "0", "--out", str(root / name), *TINY, *world]
+        assert run_main(args) == 0
+    return root
+
+
+def test_a_saved_agent_is_recorded_in_its_own_world_and_refused_in_the_other(saved, tmp_path, capsys):
+    steering = str(saved / "steer" / "agent-run0.npz")
+    assert run_main(["video", "--agent", steering, "--episodes", "1", "--quiet", "--out", str(tmp_path / "a.mp4")]) == 0
+    assert (tmp_path / "a.mp4").stat().st_size > 0  # recorded in the continuous world it records
+    grid = str(saved / "grid" / "agent-run0.npz")
+    args = ["video", "--agent", grid, "--env", "continuous", "--episodes", "1", "--out", str(tmp_path / "b.mp4")]
+    assert run_main(args) == 2
+    assert "chooses among discrete moves" in capsys.readouterr().err
+    assert run_main(["explain", steering, "--env", "discrete", "--out", str(tmp_path / "e")]) == 2
+    assert "was trained in the continuous world" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("mount"), reason="mounting a small file system needs root")
+@pytest.mark.parametrize("suffix", [".mp4", ".webm", ".avi"])
+def test_a_video_on_a_full_disk_fails_at_the_first_failed_write_and_names_the_reason(tmp_path, suffix):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)]).returncode:
+        pytest.skip("this machine does not let tests mount a tmpfs")
+    try:
+        frames = 2000
+        written = 0
+        with pytest.raises(RenderError, match="no space left on device"):
+            with VideoWriter(disk / f"v{suffix}", 30) as writer:
+                for _ in range(frames):
+                    writer.write(np.random.default_rng(written).integers(0, 255, (128, 128, 3), dtype=np.uint8))
+                    written += 1
+        assert written < frames  # raised by a write, not after every frame was rendered (OpenCV's silent drops)
+        assert list(disk.iterdir()) == []  # no partial file, hidden or not
+    finally:
+        subprocess.run(["umount", str(disk)])
+
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.slow
+def test_a_webm_prints_nothing_of_the_encoder(tmp_path):
+    code = (
+        "import numpy as np; from render.video import VideoWriter\n"
+        f"with VideoWriter({str(tmp_path / 'v.webm')!r}, 10) as w:\n"
+        "    [w.write(np.zeros((64, 64, 3), np.uint8)) for _ in range(5)]\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert run.returncode == 0 and run.stderr == "" and run.stdout == ""
+
+
+@pytest.mark.slow
+def test_sigterm_during_a_video_removes_its_temporary_file_and_says_so(tmp_path):
+    out = tmp_path / "v.mp4"
+    command = [sys.executable, "-m", "physics_minefield.lab.cli", "video", "--trials", "200", "--episodes", "400"]
+    process = subprocess.Popen([*command, "--out", str(out), "--quiet"], stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(tmp_path.glob(".v.*")):
+        time.sleep(0.05)
+    assert list(tmp_path.glob(".v.*")), "the video never started"
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 143
+    assert err.strip() == f"minefield: stopped; {out} was not written (nothing half-made is left)"
+    assert list(tmp_path.iterdir()) == []

@@ -1,5 +1,4 @@
-"""The statistics of the reports against cases whose answer is known: the IQM and its stratified bootstrap,
-the probability of improvement, performance profiles, and Student's t from SciPy."""
+"""Tests of physics_minefield.lab.stats: the statistics of runs."""
 
 import numpy as np
 import pytest

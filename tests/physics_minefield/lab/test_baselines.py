@@ -1,4 +1,4 @@
-"""The modern baselines through the same study code as the ART agents, and the scripted rule."""
+"""Tests of physics_minefield.lab.baselines: the deep-RL baselines and the scripted rule."""
 
 import json
 import os
@@ -8,8 +8,9 @@ import pytest
 
 from physics_minefield.lab.baselines import ScriptedAgent
 from physics_minefield.lab.cli import main
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.evaluation import greedy_evaluation
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.trials import greedy_evaluation
 
 REQUIRED = os.environ.get("FALCON_REQUIRE_BASELINES") == "1"
 
@@ -146,8 +147,9 @@ def test_recurrent_ppo_carries_its_memory_within_an_episode_and_starts_each_epis
     """The learned-memory anchor (an LSTM policy): the lab trains it, and its greedy episodes thread the LSTM state
     from step to step and clear it when an episode starts (the episode loop's begin_episode)."""
     from physics_minefield.lab.baselines import train_deep
-    from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-    from physics_minefield.lab.evaluation import greedy_evaluation
+    from physics_minefield.lab.config import ExperimentConfig
+    from physics_minefield.lab.env_config import EnvConfig
+    from physics_minefield.lab.trials import greedy_evaluation
 
     config = ExperimentConfig(agent="recurrent-ppo", trials=3, evaluation_episodes=2, env=EnvConfig(size=6, n_mines=2))
     records, agent = train_deep(config, 0, 0)

@@ -1,9 +1,4 @@
-"""Results on disk are never lost, never half-made, never mixed: each test failed before its fix.
-
-A truncated run file is rerun, not counted as finished; a folder made by other code is refused
-(and named); an unreadable configuration is refused even with --force; the output lock has
-exactly one holder however two starters race; a lock that names a foreign process is named.
-"""
+"""Tests of physics_minefield.lab.results: the results folder, its lock, resume and integrity."""
 
 import json
 import multiprocessing
@@ -13,17 +8,21 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from helpers.commands import run_main
 
 from falcon_core import ParameterError
 from falcon_core.io import WriteError, atomic_write
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_experiment
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.experiments import Execution, run_experiment
 from physics_minefield.lab.results import ConfigMismatchError, FolderLock, finished_runs
 from physics_minefield.lab.storage import source
 
 CONFIG = ExperimentConfig(agent="da", trials=20, runs=2, evaluation_episodes=5, env=EnvConfig(size=6, n_mines=2))
+
+
 QUIET = Execution(progress=False)
 
 
@@ -181,3 +180,60 @@ def test_a_failed_write_names_the_file_asked_for_and_leaves_nothing(tmp_path):
     with pytest.raises(WriteError, match=f"could not write {target}: No space left on device"):
         atomic_write(target, fail)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_second_writer_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
+    config = ExperimentConfig(agent="da", trials=5, env=EnvConfig(size=6, n_mines=2))
+    out = tmp_path / "run"
+    out.mkdir()
+    with FolderLock(out):
+        holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+        try:
+            (out / FolderLock.NAME).write_text(f"{holder.pid}\n")
+            with pytest.raises(ParameterError, match=f"process {holder.pid}"):
+                run_experiment(config, out, Execution(progress=False))
+        finally:
+            holder.kill()
+            holder.wait()
+    (out / FolderLock.NAME).write_text("999999999\n")  # a process that does not exist
+    run_experiment(config, out, Execution(progress=False))
+    assert (out / "summary.json").exists() and not (out / FolderLock.NAME).exists()
+
+
+def test_config_json_records_the_paper_layout_and_versions(tmp_path):
+    config = ExperimentConfig(agent="da", trials=3, env=EnvConfig(size=6, n_mines=2), params={"preset": "paper"})
+    run_experiment(config, tmp_path, Execution(progress=False))
+    saved = json.loads((tmp_path / "config.json").read_text())
+    assert saved["config"]["resolved_params"]["complement_state"] == [0, 1, 2, 3, 4]
+    assert saved["versions"]["numpy"] == np.__version__
+    assert os.path.exists(tmp_path / "agent-run0.npz")
+
+
+@pytest.mark.slow
+def test_a_run_that_started_from_other_agents_rules_is_not_resumed_as_if_they_were_the_same(tmp_path, capsys):
+    """rules_from: the source agents' digest is recorded; changed agents make a resume refuse, naming why."""
+    source = tmp_path / "source"
+    assert run_main(["train", "--trials", "8", "--size", "8", "--mines", "3", "--quiet", "--out", str(source)]) == 0
+    config = tmp_path / "from.toml"
+    config.write_text(f'rules_from = "{source}"\n')
+    args = ["train", "--config", str(config), "--trials", "8", "--size", "8", "--mines", "3", "--quiet"]
+    out = tmp_path / "carried"
+    assert run_main([*args, "--out", str(out)]) == 0
+    assert json.loads((out / "config.json").read_text())["rules_from_sha256"]
+    assert run_main([*args, "--out", str(out)]) == 0  # the same sources: resumed (nothing to do)
+    capsys.readouterr()
+    retrained = ["train", "--trials", "9", "--size", "8", "--mines", "3", "--quiet", "--force", "--out", str(source)]
+    assert run_main(retrained) == 0
+    assert run_main([*args, "--out", str(out)]) == 2
+    assert "results started from other rules" in capsys.readouterr().err
+
+
+def test_a_truncated_agent_archive_is_not_a_finished_run(tmp_path):
+    config = ExperimentConfig(agent="da", trials=5, runs=2, evaluation_episodes=0, env=EnvConfig(size=6, n_mines=2))
+    run_experiment(config, tmp_path, QUIET)
+    agent = tmp_path / "agent-run1.npz"
+    agent.write_bytes(agent.read_bytes()[:500])
+    assert finished_runs(tmp_path, config) == [0]
+    run_experiment(config, tmp_path, QUIET)  # the damaged run is run again, and its agent loads
+    assert finished_runs(tmp_path, config) == [0, 1]

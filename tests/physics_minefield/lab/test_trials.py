@@ -1,14 +1,13 @@
-"""Seed groups and the greedy evaluation: what the held-out measurements rest on."""
+"""Tests of physics_minefield.lab.trials: the trials of a run, its seeds and seed groups."""
 
 import numpy as np
 import pytest
 
 from falcon_core import TDFalcon
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.evaluation import evaluation_seed, greedy_evaluation
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_experiment
-from physics_minefield.lab.trials import run_seeds
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.experiments import Execution, run_experiment
+from physics_minefield.lab.trials import evaluation_seed, greedy_evaluation, run_seeds
 
 SMALL = ExperimentConfig(agent="da", trials=25, runs=3, env=EnvConfig(size=8, n_mines=3), evaluation_episodes=10)
 

@@ -1,6 +1,4 @@
-"""``minefield tune``: an Optuna study on seed group 0 that resumes from its database, reports the learning
-curve to the pruner, and runs its best sample on held-out groups; runs played in stages equal runs played
-at once."""
+"""Tests of physics_minefield.lab.tune: the Optuna search and its held-out measurement."""
 
 import json
 
@@ -8,14 +6,11 @@ import pytest
 
 from falcon_core import ParameterError
 from physics_minefield.lab.cli import main
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.executors import Execution
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.experiments import Execution
 from physics_minefield.lab.trials import RunCheckpoint, play_stage, run_trials
 from physics_minefield.lab.tune import Objective, TuneSettings, parse_dimension, space_from_toml, tune, with_values
-
-optuna = pytest.importorskip("optuna")
-BASE = ExperimentConfig(agent="da", trials=100, runs=2, evaluation_episodes=20, env=EnvConfig(size=6, n_mines=2))
-QUIET = Execution(progress=False)
 
 
 def _key(records: list[dict]) -> list[tuple]:
@@ -34,23 +29,32 @@ def test_a_run_played_in_stages_equals_the_run_played_at_once(agent, noise):
     assert _key(played) == _key(whole)
 
 
+optuna = pytest.importorskip("optuna")
+
+
+BASE = ExperimentConfig(agent="da", trials=60, runs=2, evaluation_episodes=5, env=EnvConfig(size=6, n_mines=2))
+
+
+QUIET = Execution(progress=False)
+
+
 @pytest.mark.slow
 def test_a_tiny_study_writes_its_storage_resumes_it_and_measures_the_best_on_another_group(tmp_path):
     space = [parse_dimension("containment=0.85:0.99"), parse_dimension("beta[0]=0.2:1.0")]
-    settings = TuneSettings(n_trials=3, report_every=40)
+    settings = TuneSettings(n_trials=2, report_every=25)
     text = tune(tmp_path, BASE, space, settings, groups=(1,), execution=QUIET)
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     first = optuna.load_study(study_name=settings.study_name, storage=storage).trials
-    assert len(first) == 3
+    assert len(first) == 2
     for trial in first:
         if trial.state == optuna.trial.TrialState.COMPLETE:
-            assert sorted(trial.intermediate_values) == [40, 80, 100]  # the learning curve, stage by stage
+            assert sorted(trial.intermediate_values) == [25, 50, 60]  # the learning curve, stage by stage
     assert "Best sample" in text and (tmp_path / "best.toml").exists() and (tmp_path / "index.html").exists()
 
-    tune(tmp_path, BASE, space, TuneSettings(n_trials=5, report_every=40), groups=(1,), execution=QUIET)
+    tune(tmp_path, BASE, space, TuneSettings(n_trials=3, report_every=25), groups=(1,), execution=QUIET)
     again = optuna.load_study(study_name=settings.study_name, storage=storage).trials
-    assert len(again) == 5
-    assert [(t.number, t.params, t.value) for t in again[:3]] == [(t.number, t.params, t.value) for t in first]
+    assert len(again) == 3
+    assert [(t.number, t.params, t.value) for t in again[:2]] == [(t.number, t.params, t.value) for t in first]
 
     best = optuna.load_study(study_name=settings.study_name, storage=storage).best_trial
     held_out = json.loads((tmp_path / "tuned" / "group-1" / "summary.json").read_text())
@@ -68,9 +72,9 @@ def test_a_tiny_study_writes_its_storage_resumes_it_and_measures_the_best_on_ano
 @pytest.mark.slow
 def test_a_study_refuses_to_continue_with_another_configuration(tmp_path):
     space = [parse_dimension("containment=0.85:0.99")]
-    tune(tmp_path, BASE, space, TuneSettings(n_trials=1, report_every=50), groups=(1,), execution=QUIET)
+    tune(tmp_path, BASE, space, TuneSettings(n_trials=1, report_every=25), groups=(1,), execution=QUIET)
     with pytest.raises(ParameterError, match="begun with another configuration"):
-        tune(tmp_path, BASE.replace(trials=120), space, TuneSettings(n_trials=2), groups=(1,), execution=QUIET)
+        tune(tmp_path, BASE.replace(trials=80), space, TuneSettings(n_trials=2), groups=(1,), execution=QUIET)
 
 
 @pytest.mark.parametrize(

@@ -1,14 +1,21 @@
-"""Experiments: learning in the trial loop, block arithmetic, files, resume and executors."""
+"""Tests of physics_minefield.lab.experiments: one run, the executors and run_many."""
 
 import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
 
 import pytest
+from helpers.commands import TINY, run_main
 
 from falcon_core import ParameterError
 from physics_minefield.errors import MinefieldError
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.executors import Execution
-from physics_minefield.lab.experiments import run_experiment
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.experiments import ClusterError, Execution, Executor, execute_run, run_experiment
 from physics_minefield.lab.results import BLOCK_COLUMNS, ConfigMismatchError
 from physics_minefield.lab.stats import blocks, interval, normalized_steps, summarize
 from physics_minefield.lab.storage import read_csv
@@ -60,9 +67,6 @@ def test_block_arithmetic_on_a_hand_made_table():
     assert stats["mean"] == pytest.approx(0.9) and stats["ci95"] == pytest.approx(4.303 * 0.1 / 3**0.5, rel=1e-4)
 
 
-SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))
-
-
 @pytest.mark.slow
 def test_continuous_world_runs_and_summarises(tmp_path):
     """Straight-line shortest distances are fractional; the summaries must take them as read from CSV."""
@@ -70,6 +74,9 @@ def test_continuous_world_runs_and_summarises(tmp_path):
     summary = run_experiment(config, tmp_path, Execution(progress=False))
     trials = read_csv(tmp_path / "trials.csv")
     assert any("." in t["shortest_distance"] for t in trials) and summary["blocks"]
+
+
+SMALL = ExperimentConfig(agent="da", trials=30, runs=2, seed=3, block=10, env=EnvConfig(size=8, n_mines=4))
 
 
 @pytest.mark.slow
@@ -189,7 +196,7 @@ def test_a_configuration_is_checked_without_building_any_physics(monkeypatch):
 def test_a_configuration_resolves_its_parameters_once(monkeypatch):
     """The agent is built with, and config.json records, the values resolved when the configuration was made."""
     import physics_minefield.lab.config as config_module
-    from physics_minefield.lab.factories import make_agent, make_env
+    from physics_minefield.lab.agents import make_agent, make_env
 
     calls = []
     real = config_module.resolved_params
@@ -199,3 +206,146 @@ def test_a_configuration_resolves_its_parameters_once(monkeypatch):
     agent = make_agent(config, 0, make_env(config))
     assert config.to_dict()["resolved_params"]["rho"] == [0.25, 0.2, 0.5] == list(agent.params.rho)
     assert len(calls) == 1
+
+
+@pytest.mark.slow
+def test_an_unreachable_dask_scheduler_leaves_nothing_behind(tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "run"
+    config = ExperimentConfig(agent="da", trials=5, env=EnvConfig(size=6, n_mines=2))
+    with pytest.raises(ParameterError, match="cannot reach a Dask scheduler"):
+        run_experiment(config, out, Execution(dask="tcp://127.0.0.1:1", progress=False))
+    assert not (out / "config.json").exists()
+
+
+def children(pid: int) -> list[int]:
+    found = []
+    for status in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = status.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(status.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+def test_interrupting_a_two_worker_run_keeps_finished_runs_and_leaves_no_worker(tmp_path):
+    """Ctrl-C: queued runs cancelled at once, finished runs on disk, workers gone, exit 130; a rerun completes."""
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "physics_minefield.lab.cli", "train", "--trials", "1500", "--runs", "6"]
+    command += ["--workers", "2", "--size", "8", "--mines", "3", "--out", str(out), "--quiet"]
+    # Ctrl-C as a shell delivers it: the default disposition (a process that inherits SIGINT ignored from its
+    # parent never raises KeyboardInterrupt, whatever this package does)
+    process = subprocess.Popen(
+        command, stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "runs").glob("run*.csv"))) < 2:
+        time.sleep(0.05)
+    workers = children(process.pid)
+    assert workers, "no worker processes were started"
+    process.send_signal(signal.SIGINT)
+    start = time.time()
+    _, err = process.communicate(timeout=60)
+    assert time.time() - start < 10
+    assert process.returncode == 130
+    assert "stopped; the runs that had finished are kept" in err and "Traceback" not in err
+    kept = sorted(int(p.stem[3:]) for p in (out / "runs").glob("run*.csv"))
+    assert 2 <= len(kept) < 6
+    assert all((out / f"agent-run{r}.npz").exists() for r in kept)
+    time.sleep(1.0)
+    assert not [pid for pid in workers if alive(pid)]
+    assert subprocess.run(command, capture_output=True, text=True, timeout=300).returncode == 0
+    assert len(list((out / "runs").glob("run*.csv"))) == 6
+
+
+@pytest.mark.slow
+def test_a_worker_exits_when_its_parent_dies():
+    code = textwrap.dedent(
+        """
+        import os, time
+        from physics_minefield.lab.experiments import _watch_parent
+        parent = os.getppid()
+        _watch_parent(parent)
+        os.kill(parent, 9)
+        time.sleep(30)
+        print("still here")
+        """
+    )
+    launcher = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"import subprocess, sys; subprocess.Popen([sys.executable, '-c', {code!r}]); import time; time.sleep(30)",
+        ],
+    )
+    start = time.time()
+    launcher.wait(timeout=20)
+    assert time.time() - start < 10
+
+
+def test_a_dask_address_that_is_not_one_is_refused_in_one_line(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    assert run_main(["train", "--dask", "not-an-address", "--trials", "5", "--out", str(tmp_path / "d"), *TINY]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "tcp://HOST:8786" in err[0]
+    assert not (tmp_path / "d").exists()
+
+
+class _LostFuture:
+    """A Dask future whose scheduler went away (what a killed scheduler leaves the client with)."""
+
+    status = "cancelled"
+
+    def done(self) -> bool:
+        return True
+
+    def result(self) -> None:
+        raise RuntimeError("FutureCancelledError")
+
+
+def test_a_cluster_lost_mid_run_is_one_error_not_a_traceback(monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    executor = Executor(Execution(dask="tcp://127.0.0.1:1", progress=False))
+    executor.client = type("Client", (), {"submit": lambda self, *a, **k: _LostFuture(), "cancel": lambda *a: None})()
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(futures))
+    with pytest.raises(ClusterError, match="the cluster stopped answering.*run the same command again"):
+        list(executor.map(execute_run, [("x", ({}, 0))]))
+
+
+FAST = ["--trials", "3", "--evaluation-episodes", "0", *TINY]
+
+
+def one_line_refusal(capsys, words: str) -> None:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_a_missing_source_of_rules_leaves_no_folder(tmp_path, capsys):
+    path = tmp_path / "c.toml"
+    path.write_text(f'rules_from = "{tmp_path / "nowhere"}"\n')
+    assert run_main(["train", "--config", str(path), "--out", str(tmp_path / "out"), *FAST]) == 2
+    one_line_refusal(capsys, "holds no agent-run0.npz")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_baseline_without_its_extra_leaves_no_folder(tmp_path, capsys, monkeypatch):
+    from physics_minefield.lab import baselines
+
+    def missing() -> None:
+        raise ParameterError(baselines.INSTALL)
+
+    monkeypatch.setattr(baselines, "require_baselines", missing)
+    assert run_main(["train", "--agent", "ppo", "--out", str(tmp_path / "out"), *FAST]) == 2
+    one_line_refusal(capsys, "'baselines' extra")
+    assert not (tmp_path / "out").exists()

@@ -1,5 +1,4 @@
-"""The world presets of falcon_core are the lab's agents: ``TDFalcon(..., preset=NAME)`` makes the decisions that
-``minefield train`` makes in that world, step for step, and the lab records the preset's name."""
+"""Tests of physics_minefield.lab.env_config: the environment's configuration and its world presets."""
 
 from __future__ import annotations
 
@@ -9,8 +8,10 @@ import pytest
 
 from falcon_core import TDFalcon
 from falcon_core.presets import WORLD_PRESETS
-from physics_minefield.lab.config import EnvConfig, ExperimentConfig
-from physics_minefield.lab.factories import make_agent, make_env, to_env_action
+from physics_minefield.lab.agents import make_agent, make_env
+from physics_minefield.lab.config import ExperimentConfig
+from physics_minefield.lab.env_config import EnvConfig
+from physics_minefield.lab.rollout import to_env_action
 
 #: each world preset and the lab's configuration of the world it is measured in
 WORLDS = {
@@ -19,11 +20,13 @@ WORLDS = {
     "moves": EnvConfig(kind="continuous", controller="moves"),
     "steering": EnvConfig(kind="continuous"),
 }
-STEPS = 1000
 
 
 def test_every_world_preset_has_a_world():
     assert set(WORLDS) == set(WORLD_PRESETS)
+
+
+STEPS = 1000
 
 
 @pytest.mark.parametrize("name", WORLD_PRESETS)
