@@ -1,4 +1,5 @@
-"""The documentation: the site builds with warnings as errors, every public name has a docstring, every
+"""The documentation: the site builds with warnings as errors, every public class, function, method and property
+of every module has a docstring, every
 relative link of the README and the docs' pages points at a file that exists, and every results page and note
 says in its first paragraph whether its figures are of today's default.
 
@@ -89,6 +90,65 @@ def public_objects() -> list[tuple[str, str, object]]:
 def test_every_public_name_has_a_docstring(package, name, value):
     doc = value.__doc__  # its own, not one inherited from a base class (inspect.getdoc would find that)
     assert doc and doc.strip(), f"{package}.{name} has no docstring"
+
+
+def module_members() -> list[tuple[str, type | None, object]]:
+    """(dotted name, the class it is a member of or None, object) of every public class, function, method and
+    property defined in a public module of the packages: what the generated reference pages list."""
+    import pkgutil
+
+    out = []
+    for package in ("falcon_core", "physics_minefield", "render"):
+        root = importlib.import_module(package)
+        names = [package] + [
+            info.name
+            for info in pkgutil.walk_packages(root.__path__, package + ".")
+            if not info.name.rsplit(".", 1)[-1].startswith("_")
+        ]
+        for module_name in names:
+            module = importlib.import_module(module_name)
+            for name, value in vars(module).items():
+                if name.startswith("_") or getattr(value, "__module__", None) != module_name:
+                    continue
+                if not (inspect.isclass(value) or inspect.isfunction(value)):
+                    continue
+                out.append((f"{module_name}.{name}", None, value))
+                if inspect.isclass(value):
+                    for member, raw in vars(value).items():
+                        if not member.startswith("_") and (inspect.isfunction(raw) or isinstance(raw, property)):
+                            out.append((f"{module_name}.{name}.{member}", value, raw))
+    return out
+
+
+def documented(dotted: str, owner: type | None, value: object) -> bool:
+    """Whether a member has a docstring: its own, or that of the member it implements in a base class of
+    ``owner`` (what autodoc shows for it)."""
+    if owner is not None:
+        member = dotted.rsplit(".", 1)[1]
+        for klass in inspect.getmro(owner):
+            raw = vars(klass).get(member)
+            doc = raw.fget.__doc__ if isinstance(raw, property) else getattr(raw, "__doc__", None)
+            if raw is not None and doc and doc.strip():
+                return True
+        return False
+    return bool((value.__doc__ or "").strip())
+
+
+def test_every_public_member_of_every_module_has_a_docstring():
+    members = module_members()
+    missing = [dotted for dotted, owner, value in members if not documented(dotted, owner, value)]
+    assert len(members) > 300, f"only {len(members)} members found: the walk missed modules"
+    assert not missing, f"{len(missing)} public members have no docstring: {missing}"
+
+
+def test_the_docstring_check_sees_a_missing_docstring():
+    class Bare:
+        def verb(self) -> None:
+            pass
+
+    assert not documented("module.Bare.verb", Bare, Bare.verb) and not documented("module.Bare", None, Bare)
+    Bare.verb.__doc__ = "Do the verb."
+    assert documented("module.Bare.verb", Bare, Bare.verb)
 
 
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")

@@ -120,6 +120,7 @@ class PolicyAgent:
 
     @property
     def epsilon(self) -> float:
+        """Always 0: the agent never explores at random."""
         return 0.0
 
     def act(self, state: object, mask: object = None, explore: bool = False) -> int | np.ndarray:
@@ -216,9 +217,11 @@ class ScriptedAgent:
 
     @property
     def epsilon(self) -> float:
+        """Always 0: the agent never explores at random."""
         return 0.0
 
     def act(self, state: object, mask: object = None, explore: bool = False) -> int | np.ndarray:
+        """The rule's move for ``state`` among the valid ones (``explore`` is ignored: the rule never explores)."""
         move = self._move(np.asarray(state), np.ones(5, dtype=bool) if mask is None else np.asarray(mask, dtype=bool))
         return np.array([move / 4.0]) if self.steering else move
 
@@ -241,9 +244,11 @@ class ScriptedAgent:
         return next((m for m in ranked if valid[m]), ranked[0])
 
     def learn(self, *transition: object, **named: object) -> float:
+        """Nothing is learned: returns 0 for any transition."""
         return 0.0
 
     def save(self, path: object) -> None:
+        """Write the rule's settings and context as an agent archive that the lab's loader reads back."""
         from falcon_core.io import save_archive
 
         save_archive(path, {"class": "ScriptedAgent", "state_dim": self.state_dim, "context": self.context}, {})

@@ -67,6 +67,7 @@ def integer(low: int) -> Callable[[str], int]:
     """An argument type: an integer >= ``low``."""
 
     def parse(text: str) -> int:
+        """``text`` as an integer of at least the bound, or argparse's error naming the value and the bound."""
         try:
             value: int | None = int(text)
         except ValueError:
