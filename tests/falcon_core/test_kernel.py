@@ -7,6 +7,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from helpers.agents import BACKENDS
 
 from falcon_core import BPQLearner, TDFalcon, backend
 from falcon_core.backends import _falcon_kernel
@@ -244,3 +245,22 @@ def test_without_the_extension_auto_falls_back_to_numpy_with_one_warning():
         """
     )
     assert out.stdout.split() == ["numpy", "numpy", "1", "1", "True"]
+
+
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_more_than_64_actions_work_the_same_on_both_backends(backend_name):
+    agents = {b: TDFalcon(3, n_actions=100, seed=5, backend=b) for b in BACKENDS}
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        state = rng.random(3)
+        mask = rng.random(100) < 0.5
+        mask[rng.integers(100)] = True
+        actions = {b: a.act(state, mask) for b, a in agents.items()}
+        assert len(set(actions.values())) == 1
+        action = actions[BACKENDS[0]]
+        assert mask[action]
+        reward = float(rng.random() < 0.3)
+        targets = {b: a.learn(state, action, reward, state, True) for b, a in agents.items()}
+        assert len(set(targets.values())) == 1
+    bp = BPQLearner(3, 100, seed=0, backend=backend_name)
+    assert 0 <= bp.act(np.array([0.1, 0.2, 0.3])) < 100

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from helpers.agents import BACKENDS, growing_agent
 
-from falcon_core import ParameterError
+from falcon_core import ParameterError, backend
 
 
 @pytest.mark.parametrize("backend_name", BACKENDS)
@@ -58,3 +58,17 @@ def test_both_owners_refuse_a_node_that_is_not_committed(backend_name):
     with pytest.raises(ParameterError, match="node -1 is not committed"):
         nodes.assign(0, -1, np.zeros(2))
     assert list(nodes.marks()) == [0, 0, 0] and list(nodes.wins()) == [0, 0, 0]
+
+
+@pytest.mark.skipif(backend() != "compiled", reason="the compiled kernel is not built")
+def test_the_compiled_owner_refuses_nodes_and_channels_it_does_not_hold():
+    nodes = growing_agent("compiled", 3).art.nodes
+    rows = [np.zeros(2), np.array([1.0]), np.array([0.5, 0.5])]
+    with pytest.raises(ParameterError, match="node 3 is not committed"):
+        nodes.learn(3, rows)
+    with pytest.raises(ParameterError, match="node -1 is not committed"):
+        nodes.count_win(-1)
+    with pytest.raises(ParameterError, match="channel 3 does not exist"):
+        nodes.weights(3)
+    with pytest.raises(ValueError, match=r"expected a writable C-contiguous float64 array of shape \(2,\)"):
+        nodes.assign(0, 0, np.zeros(3))
