@@ -133,6 +133,7 @@ def make_agent(config: ExperimentConfig, seed: int, env: gym.Env) -> TDFalcon | 
         return BPQLearner(state_dim, int(env.action_space.n), seed=seed, **params)
     selection = "direct" if config.agent == "da" else "enumerate"
     preset = params.pop("preset")
+    params.pop("derived", None)  # the names of the values derived from the world: a record, set in params already
     if isinstance(env.action_space, gym.spaces.Discrete):
         actions = {"n_actions": int(env.action_space.n)}
     else:

@@ -18,7 +18,7 @@ from falcon_core import BPParameters, FalconParameters, ParameterError
 from falcon_core.errors import check_choice, check_int
 from falcon_core.presets import default_preset, preset_values
 from physics_minefield.lab import environments
-from physics_minefield.lab.env_config import EnvConfig, option, world_preset, world_values
+from physics_minefield.lab.env_config import EnvConfig, option, world_derived, world_preset, world_values
 
 AGENTS = ("da", "ae", "bp")  # the agents of falcon_core
 DEEP_BASELINES = ("ppo", "dqn", "maskable-ppo", "recurrent-ppo")  # Stable-Baselines3's and sb3-contrib's
@@ -214,17 +214,20 @@ def resolved_params(
     selection = "direct" if agent == "da" else "enumerate"
     continuous = env.steering
     named = values.pop("preset", None)
-    preset = named or (world_preset(env, rules) if agent == "da" else None) or default_preset(selection, continuous)
+    known = world_preset(env, rules) if agent == "da" else None
+    preset = named or known or default_preset(selection, continuous)
     world = world_values(env, preset, rules) if named is None and agent == "da" else {}
+    # a world no preset was measured in: the values its declaration gives (recorded beside the resolved values)
+    derived = world_derived(env) if named is None and agent == "da" and known is None else {}
     task = TASK_VALUES.get(preset, {}) if env.family is not None else {}  # the minefield's sonar, where it has one
     declared = env.learned_reward_range()
     mapped = {"reward_range": declared} if declared is not None else {}  # the world's rewards into [0, 1]
-    merged = {**task, **world, **mapped, **values}
+    merged = {**task, **world, **derived, **mapped, **values}
     resolved = FalconParameters.build(preset_values(preset), merged)
     resolved.check_mode(selection, continuous)
     if trials is not None:
         resolved = resolved.planned(trials)  # epsilon reaches its floor after exploration_fraction of the trials
-    return {"preset": preset, **resolved.to_dict()}
+    return {"preset": preset, **({"derived": sorted(derived)} if derived else {}), **resolved.to_dict()}
 
 
 def load_toml(path: str | Path, option: str = "--config") -> dict:

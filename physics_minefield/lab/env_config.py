@@ -17,7 +17,7 @@ import gymnasium as gym
 
 from falcon_core import ParameterError
 from falcon_core.parameters import reward_range_pair
-from falcon_core.presets import preset_values
+from falcon_core.presets import derived_values, preset_values
 from physics_minefield.continuous import BEARINGS as CONTINUOUS_BEARINGS
 from physics_minefield.continuous import CONTROLLERS
 from physics_minefield.lab import environments
@@ -370,13 +370,16 @@ STOCK_FIELDS = frozenset(
 def world_preset(env: EnvConfig, rules: bool = False) -> str | None:
     """The preset DA runs by default in this world: the world preset measured best there (None: the library's
     default). The grid world: ``grid`` on clean sonar, ``grid-map`` behind the map filter, ``noisy`` under
-    sonar noise otherwise; the continuous world: ``steering`` with a continuous action, ``moves`` with the
-    five moves. Starting from rules on the clean grid: ``knowledge`` (its loop breaking measured no gain)."""
+    sonar noise otherwise; the continuous world: ``steering`` with one continuous action, ``vehicle`` with the
+    two controls of the bicycle model or the differential drive, ``moves`` with the five moves. Starting from
+    rules on the clean grid: ``knowledge`` (its loop breaking measured no gain)."""
     if env.family == "discrete":
         if not sonar_noise(env):
             return "knowledge" if rules else "grid"
         return "grid-map" if env.argument("sonar_filter") == "map" and not rules else "noisy"
     if env.family == "continuous":
+        if env.argument("controller") in ("bicycle", "differential"):
+            return "vehicle"
         return "steering" if env.steering else "moves"
     return "knowledge" if rules else None
 
@@ -387,6 +390,30 @@ def sonar_noise(env: EnvConfig) -> bool:
 
     noise = env.argument("noise")
     return any(model.kind.acts_on == "sonar" and model.level > 0 for model in parse_noise(noise or ""))
+
+
+def world_derived(env: EnvConfig) -> dict:
+    """The values derived from what a world the lab knows no preset for declares (``falcon_core.presets.
+    derived_values``): the size of its flattened observation, whether some entry's bounds are not declared (and so
+    measured or given), its action space and its horizon."""
+    observation, action = env.spaces()
+    if env.given is not None:
+        try:
+            horizon: int | None = environments.horizon(env.given)
+        except ParameterError:
+            horizon = None
+    else:
+        horizon = environments.facts_horizon(env.kind, env._key())
+    if isinstance(action, gym.spaces.Discrete):
+        actions = {"n_actions": int(action.n)}
+    else:
+        actions = {"action_dims": int(action.shape[0])}
+    return derived_values(
+        int(environments.flat_space(env.kind, observation).shape[0]),
+        horizon=horizon,
+        measured_bounds=environments.unbounded(env.kind, observation),
+        **actions,
+    )
 
 
 def world_values(env: EnvConfig, preset: str, rules: bool) -> dict:

@@ -14,7 +14,7 @@ STATE = np.array([0.6, 0.4])  # coded with both entries complemented: (0.6, 0.4,
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_every_preset_runs_on_a_three_value_state(preset):
     """Presets know no task: nothing in them assumes the minefield's 13 values."""
-    kwargs = {"action_dim": 1} if preset in ("continuous", "steering") else {"n_actions": 2}
+    kwargs = {"action_dim": 1} if preset in ("continuous", "steering", "vehicle") else {"n_actions": 2}
     agent = TDFalcon(3, seed=0, preset=preset, **kwargs)
     state = np.array([0.2, 0.5, 0.9])
     action = agent.act(state)

@@ -220,3 +220,26 @@ def test_a_toml_value_of_the_wrong_type_is_refused_in_one_line(tmp_path, capsys,
     assert run_main(["train", "--config", str(path), "--out", str(tmp_path / "out"), *FAST]) == 2
     one_line_refusal(capsys, words)
     assert not (tmp_path / "out").exists()
+
+
+CORRIDOR = f"{Path(__file__).resolve().parents[3] / 'examples' / 'variants' / 'corridor.py'}:Corridor"
+
+
+def test_a_world_no_preset_knows_runs_the_values_its_declaration_derives_and_records_them():
+    """The corridor (2 entries, 3 actions): a small state, so no containment and exploration over the whole run;
+    a user's value wins over a derived one; a world the lab knows derives nothing; AE derives nothing."""
+    resolved = ExperimentConfig(agent="da", env=EnvConfig(kind=CORRIDOR)).resolved
+    assert resolved["preset"] == "robust" and resolved["derived"] == ["containment", "exploration_fraction"]
+    assert resolved["containment"] is None and resolved["exploration_fraction"] == 1.0
+    mine = ExperimentConfig(agent="da", env=EnvConfig(kind=CORRIDOR), params={"containment": 0.9}).resolved
+    assert mine["containment"] == 0.9 and mine["exploration_fraction"] == 1.0
+    assert "derived" not in ExperimentConfig(agent="da", env=EnvConfig(kind="discrete")).resolved
+    assert "derived" not in ExperimentConfig(agent="ae", env=EnvConfig(kind=CORRIDOR)).resolved
+    named = ExperimentConfig(agent="da", env=EnvConfig(kind=CORRIDOR), params={"preset": "paper"}).resolved
+    assert "derived" not in named and named["containment"] is None and named["exploration_fraction"] is None
+
+
+def test_the_two_control_vehicles_run_the_vehicle_preset():
+    for controller in ("bicycle", "differential"):
+        resolved = ExperimentConfig(agent="da", env=EnvConfig(kind="continuous", controller=controller)).resolved
+        assert resolved["preset"] == "vehicle" and resolved["explore_lattice"] == 3 and "derived" not in resolved

@@ -19,6 +19,7 @@ WORLDS = {
     "grid-map": EnvConfig(kind="discrete", noise="sonar_gauss=1", sonar_filter="map"),
     "moves": EnvConfig(kind="continuous", controller="moves"),
     "steering": EnvConfig(kind="continuous"),
+    "vehicle": EnvConfig(kind="continuous", controller="bicycle"),
 }
 
 
@@ -36,7 +37,8 @@ def test_a_world_preset_decides_as_the_lab_s_agent_for_1000_steps(name):
     env = make_env(config)
     lab = make_agent(config, 7, env)
     space = env.action_space
-    actions = {"n_actions": int(space.n)} if isinstance(space, gym.spaces.Discrete) else {"action_dim": 1}
+    discrete = isinstance(space, gym.spaces.Discrete)
+    actions = {"n_actions": int(space.n)} if discrete else {"action_dim": int(space.shape[0])}
     bare = TDFalcon(env.observation_space.shape[0], seed=7, preset=name, **actions)
     assert bare.params == lab.params
     obs, info = env.reset(seed=11)
