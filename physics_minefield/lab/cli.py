@@ -122,8 +122,12 @@ def groups(text: str) -> tuple[int, ...]:
     bad = f"{text!r} is not allowed: expected N (groups 0..N-1), or groups and ranges like 1,2 or 3-3"
     many = f"{text!r} is not allowed: expected at most {MAX_GROUPS} seed groups (each runs the whole experiment)"
     if text.strip().isdigit():
-        if not 1 <= int(text) <= MAX_GROUPS:
-            raise argparse.ArgumentTypeError(bad if int(text) < 1 else many)
+        if int(text) < 1:  # N counts groups: 0 of them runs nothing
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not allowed: N counts groups (at least 1); group 0 alone is 1 or 0-0"
+            )
+        if int(text) > MAX_GROUPS:
+            raise argparse.ArgumentTypeError(many)
         return tuple(range(int(text)))
     values: list[int] = []
     try:

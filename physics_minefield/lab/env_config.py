@@ -337,7 +337,10 @@ class EnvConfig:
         made = environments.make(self.kind, given)
         try:
             for name in sorted(environments.parameters(self.kind) - {"render_mode"}):
-                value = given[name] if name in given else getattr(made.unwrapped, name, self.argument(name))
+                value = given[name] if name in given else self.argument(name)
+                held = getattr(made.unwrapped, name, value)  # the value the world resolved it to (max_steps=None: 30)
+                if name not in given and (held is None or isinstance(held, (bool, int, float, str))):
+                    value = held  # an attribute of another kind under the argument's name is not its value
                 lines.append(f"  {'*' if name in given else ' '} {name} = {value!r}")
         finally:
             made.close()

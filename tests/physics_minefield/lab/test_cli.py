@@ -68,12 +68,13 @@ def test_toml_config_and_overrides(tmp_path):
     ("args", "message"),
     [
         (["train", "--agent", "ae", "--trials", "0"], "--trials: '0' is not allowed"),
+        (["train", "--seed-groups", "0"], "N counts groups (at least 1); group 0 alone is 1 or 0-0"),
         (["train", "--param", "rhoo=0.3"], "unknown parameter 'rhoo'"),
         (["train", "--size", "2"], "size=2"),
         (["train", "--param", "verify_margin=0.2.5"], "verify_margin='0.2.5' is not allowed: expected a value of type"),
         (["train", "--param", "lookup_containment=yes"], "lookup_containment='yes' is not allowed"),
     ],
-    ids=["trials", "param-typo", "size", "param-not-a-number", "param-not-a-boolean"],
+    ids=["trials", "no-seed-groups", "param-typo", "size", "param-not-a-number", "param-not-a-boolean"],
 )
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, args, message):
     out = tmp_path / "run"

@@ -410,6 +410,19 @@ def test_env_args_prints_the_arguments_and_what_the_agents_read(tmp_path, capsys
     assert "scaled by the bounds" in capsys.readouterr().out
 
 
+def test_env_args_reports_an_argument_not_an_attribute_of_another_kind_under_its_name(tmp_path, capsys):
+    # a world that keeps its obstacles' array as ``self.boxes`` beside its ``boxes: int`` argument
+    source = STEP_COST.replace(
+        "def __init__(self, cost: float = 0.01):\n        self.cost = cost",
+        "def __init__(self, cost: float = 0.01, boxes: int = 4):\n        self.cost = cost\n"
+        "        self.boxes = np.zeros((boxes, 4))",
+    )
+    world = write(tmp_path, "boxes.py", source)
+    assert run_paths(["env-args", "--env", f"{world}:Walk"]) == 0
+    text = capsys.readouterr().out
+    assert "    boxes = 4" in text and "array" not in text and "    cost = 0.01" in text
+
+
 def test_an_experiment_configuration_round_trips_through_its_record(tmp_path):
     world = write(tmp_path, "walk.py", STEP_COST)
     config = ExperimentConfig(env=EnvConfig(kind=f"{world}:Walk", reward_range=(-0.01, 0.99)), trials=3)
