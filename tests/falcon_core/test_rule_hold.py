@@ -75,7 +75,7 @@ def test_both_backends_hold_and_release_the_shipped_rules_in_lockstep():
     """The nine rules of examples/minefield_rules.toml under the knowledge preset, over 150 minefield trials."""
     from pathlib import Path
 
-    from test_kernel import assert_same_networks, play
+    from helpers.lockstep import assert_same_networks, play
 
     from falcon_core import load_rules
     from physics_minefield import MinefieldEnv

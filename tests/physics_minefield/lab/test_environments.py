@@ -86,7 +86,8 @@ def test_a_reward_outside_0_1_is_refused_in_one_line_and_leaves_no_folder(tmp_pa
     assert record["env"]["reward_range"] == [-0.01, 0.99]
     assert record["resolved_params"]["reward_range"] == [-0.01, 0.99]
     returns = [float(row["return"]) for row in csv_rows(out / "trials.csv")]
-    assert min(returns) < 0.0  # in the world's own units, not the agent's [0, 1]
+    # in the world's own units: every step costs 0.01 (a return of the agent's mapped rewards would be 0 or 1)
+    assert all(r < 1.0 and r not in (0.0, 1.0) for r in returns)
     agent = TDFalcon.load(out / "agent-run0.npz")
     assert agent.params.reward_range == (-0.01, 0.99)  # the map travels with the agent
 
