@@ -6,7 +6,8 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from helpers.fuzz import VALUES, fuzz
+from hypothesis import given
 from hypothesis import strategies as st
 
 import physics_minefield  # noqa: F401 - registers the environments  # noqa: F401  (registers the ids)
@@ -244,31 +245,6 @@ def test_the_environment_loads_no_agent_and_no_drawing_library():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-
-
-def fuzz(examples: int) -> settings:
-    return settings(
-        derandomize=True,
-        deadline=None,
-        max_examples=examples,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
-    )
-
-
-WORDS = ["", "x", "grid", "continuous", "steering", "moves", "octant", "fine", "delayed", "immediate", "rgb_array"]
-
-
-NOISE = ["sonar_gauss=0.5", "sonar_gauss=-1", "bearing_flip=0.1", "sonar_dropout=2", "gauss", "sonar_echo=0.2,x=1"]
-
-
-VALUES = st.one_of(
-    st.booleans(),
-    st.integers(-3, 24),
-    st.floats(-2, 40, allow_nan=False),
-    st.sampled_from([float("nan"), float("inf")]),
-    st.sampled_from(WORDS + NOISE),
-    st.lists(st.integers(-1, 5), max_size=3),
-)
 
 
 def arguments(cls: type) -> list[str]:

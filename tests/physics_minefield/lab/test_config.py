@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 from helpers.commands import TINY, run_main
-from hypothesis import HealthCheck, given, settings
+from helpers.fuzz import VALUES, fuzz
+from hypothesis import given
 from hypothesis import strategies as st
 
 import physics_minefield  # noqa: F401  (registers the ids)
@@ -84,31 +85,6 @@ def test_a_named_preset_or_another_agent_gets_nothing_added(kind, controller):
     }
     if controller == "moves":
         assert resolved_params("ae", {}, env)["verify_margin"] is None
-
-
-def fuzz(examples: int) -> settings:
-    return settings(
-        derandomize=True,
-        deadline=None,
-        max_examples=examples,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
-    )
-
-
-WORDS = ["", "x", "grid", "continuous", "steering", "moves", "octant", "fine", "delayed", "immediate", "rgb_array"]
-
-
-NOISE = ["sonar_gauss=0.5", "sonar_gauss=-1", "bearing_flip=0.1", "sonar_dropout=2", "gauss", "sonar_echo=0.2,x=1"]
-
-
-VALUES = st.one_of(
-    st.booleans(),
-    st.integers(-3, 24),
-    st.floats(-2, 40, allow_nan=False),
-    st.sampled_from([float("nan"), float("inf")]),
-    st.sampled_from(WORDS + NOISE),
-    st.lists(st.integers(-1, 5), max_size=3),
-)
 
 
 ENV_KEYS = [name for name in EnvConfig.__dataclass_fields__]
