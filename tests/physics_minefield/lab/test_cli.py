@@ -222,16 +222,6 @@ def test_a_descending_seed_group_range_is_refused(capsys):
     assert "'5-2' runs downward" in capsys.readouterr().err
 
 
-@pytest.fixture(scope="module")
-def saved(tmp_path_factory):
-    """A DA agent and a steering agent trained a few trials by the lab, with their recorded worlds."""
-    root = tmp_path_factory.mktemp("saved")
-    for name, world in (("grid", []), ("steer", ["--env", "continuous"])):
-        args = ["train", "--trials", "20", "--evaluation-episodes", "0", "--out", str(root / name), *TINY, *world]
-        assert run_main(args) == 0
-    return root
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "option", [["--trials", "50"], ["--preset", "noisy"], ["--rho", "0.3,0.2,0.5"], ["--epsilon-start", "0.1"]]

@@ -342,16 +342,6 @@ def test_rays_stay_attached_to_the_moving_vehicle():
     assert ray.reading == 1 / 3  # the colour stays the decision's reading
 
 
-@pytest.fixture(scope="module")
-def saved(tmp_path_factory):
-    """A DA agent and a steering agent trained a few trials by the lab, with their recorded worlds."""
-    root = tmp_path_factory.mktemp("saved")
-    for name, world in (("grid", []), ("steer", ["--env", "continuous"])):
-        args = ["train", "--trials", "20", "--evaluation-episodes", "0", "--out", str(root / name), *TINY, *world]
-        assert run_main(args) == 0
-    return root
-
-
 def test_a_saved_agent_is_recorded_in_its_own_world_and_refused_in_the_other(saved, tmp_path, capsys):
     steering = str(saved / "steer" / "agent-run0.npz")
     assert run_main(["video", "--agent", steering, "--episodes", "1", "--quiet", "--out", str(tmp_path / "a.mp4")]) == 0

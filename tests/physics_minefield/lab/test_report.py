@@ -161,16 +161,6 @@ def test_train_from_the_shipped_rules_and_explain_the_agent(tmp_path, capsys):
     assert (tmp_path / "explained" / "rules.png").stat().st_size > 1000
 
 
-@pytest.fixture(scope="module")
-def saved(tmp_path_factory):
-    """A DA agent and a steering agent trained a few trials by the lab, with their recorded worlds."""
-    root = tmp_path_factory.mktemp("saved")
-    for name, world in (("grid", []), ("steer", ["--env", "continuous"])):
-        args = ["train", "--trials", "20", "--evaluation-episodes", "0", "--out", str(root / name), *TINY, *world]
-        assert run_main(args) == 0
-    return root
-
-
 @pytest.mark.slow
 def test_explain_reads_the_field_size_from_the_agent_and_refuses_what_changes_nothing(saved, tmp_path, capsys):
     grid = str(saved / "grid" / "agent-run0.npz")
