@@ -1,10 +1,11 @@
-"""The agent for any world: in each world of the training suite, TD-FALCON with the lab's default, with the values
-``falcon_core.presets.derived_values`` derives from what the world declares, and with the best arm measured, beside
-PPO at equal steps and a random policy.
+"""The agent for any world: in each world of the training suite, TD-FALCON with the lab's default (in a world no
+preset was measured in, ``robust`` with the values the lab derives from what the world declares), with ``robust``
+alone (the default before those values) and with the best other arm measured, beside PPO at equal steps and a
+random policy.
 
     python benchmarks/any_world.py                       # fast: corridor and CartPole, 1 seed, short budgets
     python benchmarks/any_world.py --full                # the table: every world, 3 seeds, full budgets
-    python benchmarks/any_world.py --full --worlds cartpole --arms derived,ppo --seeds 3-5   # held out
+    python benchmarks/any_world.py --full --worlds cartpole --arms default,ppo --seeds 3-5   # held out
 
 prints a row per world and arm: late (the lab's: the success rate over the last 1000 training trials, every trial
 of a run of 1000; in a Gymnasium world the mean return of the training episodes that end in the last third of its
@@ -29,35 +30,30 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from falcon_core.presets import derived_values
-
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).with_suffix(".json")
 GREEDY_EPISODES = 20  # Gymnasium worlds; the lab's worlds use --evaluation-episodes
 
 #: each world: how it runs ("lab": minefield train with these arguments and trials; "steps": agent_for on this
-#: Gymnasium id for these steps, with the world's reward and observation mapping as ``agent_for`` takes it), what it
-#: declares (derived_values' arguments) and its best arm measured (parameters beside the default)
+#: Gymnasium id for these steps, with the world's reward and observation mapping as ``agent_for`` takes it), and
+#: its best other arm measured (parameters beside the default)
 WORLDS: dict[str, dict] = {
     "corridor": {
         "run": "lab",
         "args": ["--env", "examples/variants/corridor.py:Corridor-v0"],  # length 6, as docs/extending.md
         "trials": (300, 1000),
-        "declares": {"obs_size": 2, "n_actions": 3, "horizon": 12},
         "best": {"preset": "paper"},  # the best before the derived values (which measured higher)
     },
     "bicycle": {
         "run": "lab",
         "args": ["--env", "continuous", "--controller", "bicycle"],
         "trials": (500, 3000),
-        "declares": {"obs_size": 13, "action_dims": 2, "horizon": 30},
         "best": {"preset": "vehicle"},
     },
     "differential": {
         "run": "lab",
         "args": ["--env", "continuous", "--controller", "differential"],
         "trials": (500, 3000),
-        "declares": {"obs_size": 13, "action_dims": 2, "horizon": 30},
         "best": {"preset": "vehicle"},
     },
     "cartpole": {
@@ -65,7 +61,6 @@ WORLDS: dict[str, dict] = {
         "id": "CartPole-v1",
         "mapping": {"reward_mapping": "discounted"},  # a reward at every step (docs/explanation/method.md, section 8)
         "steps": (10_000, 50_000),
-        "declares": {"obs_size": 4, "n_actions": 2, "horizon": 500, "measured_bounds": True},
         "best": {"rho": (0.95, 0.2, 0.75), "discount": 0.99},
     },
     "acrobot": {
@@ -73,7 +68,6 @@ WORLDS: dict[str, dict] = {
         "id": "Acrobot-v1",
         "mapping": {"reward_range": (-1.0, 0.0)},  # -1 a step, 0 at the goal: after the map, 1 at the goal
         "steps": (10_000, 50_000),
-        "declares": {"obs_size": 6, "n_actions": 3, "horizon": 500},
         "best": {"rho": (0.95, 0.2, 0.75), "discount": 0.99, "containment": None},
     },
     "mountaincar": {
@@ -81,21 +75,21 @@ WORLDS: dict[str, dict] = {
         "id": "MountainCar-v0",
         "mapping": {"reward_range": (-1.0, 0.0)},  # -1 at every step, the goal's included
         "steps": (10_000, 50_000),
-        "declares": {"obs_size": 2, "n_actions": 3, "horizon": 200},
         "best": {"rho": (0.95, 0.2, 0.75), "discount": 0.99, "containment": None},
     },
 }
-ARMS = ("default", "derived", "best", "ppo", "random")
+ARMS = ("default", "robust", "best", "ppo", "random")
 
 
 def arm_values(world: str, arm: str) -> dict | None:
-    """The TD-FALCON parameters of ``arm`` in ``world`` beside the lab's own (None: not a TD-FALCON arm). The
-    derived arm starts from the library's defaults (``robust``), as in a world the lab does not know."""
+    """The TD-FALCON parameters of ``arm`` in ``world`` beside the lab's own (None: not a TD-FALCON arm): none for
+    the lab's default, the ``robust`` preset named for the default before the derived values (a named preset
+    derives nothing)."""
     spec = WORLDS[world]
     if arm == "default":
         return {}
-    if arm == "derived":
-        return {"preset": "robust", **derived_values(**spec["declares"])}
+    if arm == "robust":
+        return {"preset": "robust"}
     if arm == "best":
         return dict(spec["best"])
     return None
